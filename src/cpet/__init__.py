@@ -1,0 +1,23 @@
+"""cpet: constrained optimal control by control parameterization with time scaling.
+
+The public surface, explicit re-exports only.
+"""
+
+from .errors import ProblemError as ProblemError
+from .errors import SolveError as SolveError
+from .errors import SolutionFileError as SolutionFileError
+from .evaluate import Evaluator as Evaluator
+from .evaluate import build_count as build_count
+from .functionals import FunctionalSet as FunctionalSet
+from .grid import ControlGrid as ControlGrid
+from .problem import Canonical as Canonical
+from .problem import PathConstraint as PathConstraint
+from .problem import Problem as Problem
+from .solution import Solution as Solution
+from .solution import Status as Status
+from .solve import solve as solve
+from .strategies import Direct as Direct
+from .strategies import Strategy as Strategy
+from .verify import verify as verify
+
+__version__ = "0.1.0"

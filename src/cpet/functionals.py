@@ -1,0 +1,141 @@
+"""The canonical functionals of a parameterized problem, as SX expressions.
+
+Every functional has the canonical form (3.8)
+
+    F_i = Φ_i(T, x(T), p, Q) ,   Q_j = ∫_0^T L_j(t, x, u, p) dt ,
+
+where the integrals Q are extra states of the forward sweep.  A Strategy
+adds its own integrands and outputs (smoothed constraint integrals, penalty
+terms); numbers that change between its outer steps (ε, γ, δ) enter as the
+symbol vector ``w``, never as constants, so changing them rebuilds nothing.
+The strategy's own decision variables (ε of the exact penalty) are ``e``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from . import trace
+from .grid import Layout
+
+__all__ = ["FunctionalSet", "Output"]
+
+
+@dataclass
+class Output:
+    name: str
+    expr: ca.SX
+    lower: float
+    upper: float
+
+
+@dataclass
+class FunctionalSet:
+    """Symbols, integrands and outputs of one problem structure.
+
+    ``outputs[0]`` is the objective; the rest are constraints lower ≤ F ≤ upper.
+    """
+
+    layout: Layout
+    n_w: int = 0
+    w_names: tuple[str, ...] = ()
+    integrands: list = field(default_factory=list)
+    integrand_names: list = field(default_factory=list)
+    outputs: list = field(default_factory=list)
+
+    def __post_init__(self):
+        pb = self.layout.problem
+        self.t = ca.SX.sym("t")
+        self.x = ca.SX.sym("x", pb.n)
+        self.u = ca.SX.sym("u", pb.r)
+        self.p = ca.SX.sym("p", len(pb.params))
+        self.w = ca.SX.sym("w", self.n_w)
+        self.e = ca.SX.sym("e", self.layout.slices["extra"].stop - self.layout.slices["extra"].start)
+        self.T = ca.SX.sym("T")
+        self.xT = ca.SX.sym("xT", pb.n)
+        self.target_names = tuple(pb.terminal)
+        self.targets = ca.SX.sym("target", len(self.target_names))
+        self.T_fixed = ca.SX.sym("T_fixed")
+        self._q: list = []
+        self.dynamics = trace.symbolic(pb.dynamics, self.point_args(), pb.n, "dynamics")
+
+    # -- symbols a strategy writes with ----------------------------------------
+    def point_args(self) -> tuple:
+        return (self.t, self.x, self.u, self.p)
+
+    def terminal_args(self) -> tuple:
+        return (self.T, self.xT, self.p)
+
+    def integral(self, integrand: ca.SX, name: str) -> ca.SX:
+        """Register ∫_0^T integrand dt as an extra state; return its symbol."""
+        q = ca.SX.sym(f"Q_{name}")
+        self.integrands.append(ca.SX(integrand))
+        self.integrand_names.append(name)
+        self._q.append(q)
+        return q
+
+    @property
+    def Q(self) -> ca.SX:
+        return ca.vertcat(*self._q) if self._q else ca.SX(0, 1)
+
+    def add(self, name: str, expr, lower: float = 0.0, upper: float = 0.0) -> None:
+        self.outputs.append(Output(name, ca.SX(expr), float(lower), float(upper)))
+
+    def set_objective(self, expr) -> None:
+        obj = Output("objective", ca.SX(expr), -np.inf, np.inf)
+        if self.outputs and self.outputs[0].name == "objective":
+            self.outputs[0] = obj
+        else:
+            self.outputs.insert(0, obj)
+
+    # -- the problem's own parts -----------------------------------------------
+    def trace_point(self, fn, name: str) -> ca.SX:
+        return trace.symbolic(fn, self.point_args(), 1, name)
+
+    def cost(self) -> ca.SX:
+        """J = Φ0(T, x(T), p) + ∫ L0 dt (the user's cost)."""
+        pb = self.layout.problem
+        J = ca.SX(0)
+        if pb.terminal_cost is not None:
+            J = J + trace.symbolic(pb.terminal_cost, self.terminal_args(), 1, "terminal_cost")
+        if pb.running_cost is not None:
+            J = J + self.integral(self.trace_point(pb.running_cost, "running_cost"), "cost")
+        return J
+
+    def add_standard_constraints(self) -> None:
+        """Terminal equalities, the horizon condition t(1) = T, and canonical constraints."""
+        pb, grid = self.layout.problem, self.layout.grid
+        for j, name in enumerate(self.target_names):
+            self.add(f"terminal[{name}]", self.xT[pb.states.index(name)] - self.targets[j])
+        if grid.time_scaling and pb.free_T:
+            self.add("horizon", self.T, *pb.T_bounds)
+        elif grid.time_scaling:
+            self.add("horizon", self.T - self.T_fixed)
+        for c in pb.canonical:
+            expr = ca.SX(0)
+            if c.terminal is not None:
+                expr = expr + trace.symbolic(c.terminal, self.terminal_args(), 1, f"canonical[{c.name}].terminal")
+            if c.running is not None:
+                expr = expr + self.integral(self.trace_point(c.running, f"canonical[{c.name}].running"), c.name)
+            self.add(f"canonical[{c.name}]", expr, 0.0 if c.kind == "eq" else -np.inf, 0.0)
+
+    def path_exprs(self) -> list[ca.SX]:
+        return [self.trace_point(g.fun, f"path[{g.name}]") for g in self.layout.problem.path]
+
+    def data_vector(self, problem=None) -> np.ndarray:
+        """The numeric data inputs: x0, fixed T, terminal targets."""
+        pb = problem or self.layout.problem
+        T_fixed = pb.T if not pb.free_T else pb.T_guess
+        return np.concatenate([pb.x0, [T_fixed], [pb.terminal[k] for k in self.target_names]])
+
+    @property
+    def bounds_g(self) -> tuple[np.ndarray, np.ndarray]:
+        outs = self.outputs[1:]
+        return np.array([o.lower for o in outs]), np.array([o.upper for o in outs])
+
+    @property
+    def output_names(self) -> list[str]:
+        return [o.name for o in self.outputs]

@@ -1,0 +1,97 @@
+"""SLSQP from scipy: the sequential quadratic programming method of the thesis (like NLPQL)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.optimize import minimize
+
+from .base import NLP, BestIterate, NLPResult, NumericalFailure
+
+__all__ = ["SLSQP"]
+
+
+class SLSQP:
+    """scipy's SLSQP with exact gradients from the Evaluator.
+
+    Parameters
+    ----------
+    ftol : SLSQP's stopping tolerance on the (scaled) objective.
+    maxiter : iteration limit.
+    objective_scale : "auto" divides the objective by max(|F0(z0)|, 1e-12) clipped to [1e-6, 1e6]
+        (SLSQP's tolerance is absolute), or a number.
+    """
+
+    name = "slsqp"
+
+    def __init__(self, ftol: float = 1e-12, maxiter: int = 500, objective_scale="auto"):
+        self.ftol, self.maxiter, self.objective_scale = float(ftol), int(maxiter), objective_scale
+
+    def solve(self, nlp: NLP, callback=None) -> NLPResult:
+        ev, w = nlp.evaluator, nlp.w
+        cache: dict = {}
+        best = BestIterate(nlp)
+        counts = {"nit": 0}
+
+        def fj(z):
+            key = z.tobytes()
+            if key not in cache:
+                cache.clear()
+                F, J = ev.values_and_jacobian(z, w)
+                if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
+                    raise NumericalFailure(z)
+                cache[key] = (F, J)
+                best.offer(z, F)
+            return cache[key]
+
+        z0 = np.clip(np.asarray(nlp.z0, dtype=float), nlp.lbz, nlp.ubz)
+        F0, _ = fj(z0)
+        scale = self._scale(F0[0])
+        eq = np.nonzero(nlp.lbg == nlp.ubg)[0]
+        lo = np.nonzero((nlp.lbg != nlp.ubg) & np.isfinite(nlp.lbg))[0]
+        hi = np.nonzero((nlp.lbg != nlp.ubg) & np.isfinite(nlp.ubg))[0]
+        cons = []
+        if eq.size:
+            cons.append({"type": "eq", "fun": lambda z: fj(z)[0][1:][eq] - nlp.lbg[eq], "jac": lambda z: fj(z)[1][1:][eq]})
+        if lo.size:
+            cons.append({"type": "ineq", "fun": lambda z: fj(z)[0][1:][lo] - nlp.lbg[lo], "jac": lambda z: fj(z)[1][1:][lo]})
+        if hi.size:
+            cons.append({"type": "ineq", "fun": lambda z: nlp.ubg[hi] - fj(z)[0][1:][hi], "jac": lambda z: -fj(z)[1][1:][hi]})
+
+        def on_iter(zk, *_):
+            counts["nit"] += 1
+            if callback is not None:
+                callback(zk)
+
+        bounds = list(zip(np.where(np.isfinite(nlp.lbz), nlp.lbz, None), np.where(np.isfinite(nlp.ubz), nlp.ubz, None)))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                res = minimize(
+                    lambda z: fj(z)[0][0] * scale,
+                    z0,
+                    jac=lambda z: fj(z)[1][0] * scale,
+                    method="SLSQP",
+                    bounds=bounds,
+                    constraints=cons,
+                    callback=on_iter,
+                    options={"ftol": self.ftol, "maxiter": self.maxiter},
+                )
+        except KeyboardInterrupt:
+            return self._partial(best, ev, "interrupted", "interrupted by the user (KeyboardInterrupt)", counts)
+        except NumericalFailure as exc:
+            return self._partial(best, ev, "numerical", f"NaN or inf in the functionals at an iterate ({exc})", counts)
+        z = np.clip(res.x, nlp.lbz, nlp.ubz)
+        F = ev.values(z, w)
+        status = "converged" if res.success else ("max_iter" if res.status == 9 else "failed")
+        return NLPResult(z, float(F[0]), bool(res.success), status, str(res.message), int(res.nit), ev.nfev, ev.njev)
+
+    def _scale(self, f0: float) -> float:
+        if self.objective_scale != "auto":
+            return float(self.objective_scale)
+        return float(np.clip(1.0 / max(abs(f0), 1e-12), 1e-6, 1e6))
+
+    @staticmethod
+    def _partial(best: BestIterate, ev, status: str, message: str, counts) -> NLPResult:
+        return NLPResult(best.z, best.f, False, status, message, counts["nit"], ev.nfev, ev.njev)

@@ -1,0 +1,262 @@
+"""The continuous-time optimal control problem, as validated data.
+
+    minimize    Φ0(T, x(T), p) + ∫_0^T L0(t, x, u, p) dt
+    subject to  ẋ = f(t, x, u, p),  x(0) = x0,  u(t) ∈ [u_lo, u_hi],  p ∈ [p_lo, p_hi]
+                x_j(T) = target_j                      (terminal equalities)
+                Φi(T, x(T), p) + ∫ Li dt  (= 0 or ≤ 0) (canonical constraints, (3.8))
+                g_i(t, x(t), u(t), p) ≤ 0  for all t   (continuous inequality constraints)
+
+T is fixed, or free within bounds.  Every function is plain Python with
+numpy-style operations; cpet traces it into CasADi SX (see ``trace``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from . import trace
+from .errors import ProblemError
+
+__all__ = ["Problem", "Canonical", "PathConstraint"]
+
+
+@dataclass(frozen=True)
+class Canonical:
+    """A canonical constraint Φ(T, x(T), p) + ∫_0^T L(t, x, u, p) dt (= 0 or ≤ 0), (3.8)."""
+
+    name: str
+    terminal: Callable | None = None
+    running: Callable | None = None
+    kind: str = "le"
+
+    def __post_init__(self):
+        if self.kind not in ("eq", "le"):
+            raise ProblemError(f"canonical[{self.name}].kind: got {self.kind!r}; use 'eq' (= 0) or 'le' (≤ 0).")
+        if self.terminal is None and self.running is None:
+            raise ProblemError(f"canonical[{self.name}]: give a terminal part, a running part, or both.")
+
+
+@dataclass(frozen=True)
+class PathConstraint:
+    """A continuous inequality constraint g(t, x(t), u(t), p) ≤ 0 for every t in [0, T]."""
+
+    name: str
+    fun: Callable
+
+
+def _names(value, prefix: str, fieldname: str) -> tuple[str, ...]:
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        if value < 0:
+            raise ProblemError(f"{fieldname}: got {value}; give a count ≥ 0 or a list of names.")
+        return tuple(f"{prefix}{i + 1}" for i in range(int(value)))
+    if isinstance(value, str):
+        raise ProblemError(f"{fieldname}: got the string {value!r}; give a list of names, e.g. [{value!r}].")
+    names = tuple(value)
+    if not all(isinstance(n, str) and n for n in names):
+        raise ProblemError(f"{fieldname}: every name must be a non-empty string, got {names!r}.")
+    if len(set(names)) != len(names):
+        raise ProblemError(f"{fieldname}: names must be unique, got {names!r}.")
+    return names
+
+
+def _vector(value, size: int, fieldname: str, allow_inf: bool = False) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1) if np.ndim(value) else np.full(size, float(value))
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"{fieldname}: not numeric ({exc}); give {size} number(s).") from exc
+    if arr.size != size:
+        raise ProblemError(f"{fieldname}: has {arr.size} entries, expected {size} (one per name).")
+    if np.isnan(arr).any() or (not allow_inf and not np.isfinite(arr).all()):
+        allowed = "finite numbers or ±inf" if allow_inf else "finite numbers"
+        raise ProblemError(f"{fieldname}: contains NaN or inf ({arr.tolist()}); use {allowed}.")
+    return arr
+
+
+def _bounds(value, size: int, fieldname: str) -> tuple[np.ndarray, np.ndarray]:
+    if value is None:
+        return np.full(size, -np.inf), np.full(size, np.inf)
+    try:
+        lo, hi = value
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"{fieldname}: give a pair (lower, upper), each a number or {size} numbers.") from exc
+    lo = _vector(lo, size, f"{fieldname} lower", allow_inf=True)
+    hi = _vector(hi, size, f"{fieldname} upper", allow_inf=True)
+    bad = np.nonzero(lo > hi)[0]
+    if bad.size:
+        i = int(bad[0])
+        raise ProblemError(f"{fieldname}: lower > upper at entry {i} ({lo[i]} > {hi[i]}); swap them.")
+    return lo, hi
+
+
+def _inside(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A point inside [lo, hi]: the midpoint, a finite end, or 0."""
+    out = np.zeros_like(lo)
+    both = np.isfinite(lo) & np.isfinite(hi)
+    out[both] = 0.5 * (lo[both] + hi[both])
+    only_lo = np.isfinite(lo) & ~np.isfinite(hi)
+    only_hi = ~np.isfinite(lo) & np.isfinite(hi)
+    out[only_lo] = np.maximum(lo[only_lo], 0.0)
+    out[only_hi] = np.minimum(hi[only_hi], 0.0)
+    return out
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A continuous-time optimal control problem, validated once at construction.
+
+    Parameters
+    ----------
+    states, controls, params : list of names, or a count (names x1.., u1.., p1..).
+    dynamics : f(t, x, u, p) -> n values.
+    x0 : initial state, n numbers.
+    T : horizon; a number (fixed) or a pair (lower, upper) (free T).
+    control_bounds, param_bounds : (lower, upper), numbers or one per name; ±inf allowed.
+    param_guess : initial guess of the system parameters.
+    terminal_cost : Φ0(T, x, p);  running_cost : L0(t, x, u, p).
+    terminal : {state name: value} terminal equality constraints x_j(T) = value.
+    canonical : Canonical constraints;  path : PathConstraint (g ≤ 0 for all t).
+    """
+
+    states: Sequence[str] | int
+    controls: Sequence[str] | int
+    dynamics: Callable
+    x0: Sequence[float]
+    T: float | tuple[float, float]
+    control_bounds: tuple | None = None
+    params: Sequence[str] | int = ()
+    param_bounds: tuple | None = None
+    param_guess: Sequence[float] | None = None
+    terminal_cost: Callable | None = None
+    running_cost: Callable | None = None
+    terminal: Mapping[str, float] = field(default_factory=dict)
+    canonical: Sequence[Canonical] = ()
+    path: Sequence[PathConstraint] = ()
+    T_guess: float | None = None
+    name: str = "problem"
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        set_("states", _names(self.states, "x", "states"))
+        set_("controls", _names(self.controls, "u", "controls"))
+        set_("params", _names(self.params, "p", "params"))
+        if not self.states:
+            raise ProblemError("states: a problem needs at least one state.")
+        if not callable(self.dynamics):
+            raise ProblemError("dynamics: must be a function f(t, x, u, p) returning the state derivative.")
+        n, r, q = len(self.states), len(self.controls), len(self.params)
+        set_("x0", _vector(self.x0, n, "x0"))
+        self._set_horizon()
+        lo, hi = _bounds(self.control_bounds, r, "control_bounds")
+        set_("control_bounds", (lo, hi))
+        plo, phi = _bounds(self.param_bounds, q, "param_bounds")
+        set_("param_bounds", (plo, phi))
+        guess = _inside(plo, phi) if self.param_guess is None else _vector(self.param_guess, q, "param_guess")
+        if ((guess < plo) | (guess > phi)).any():
+            raise ProblemError(f"param_guess: {guess.tolist()} lies outside param_bounds; move it inside.")
+        set_("param_guess", guess)
+        set_("terminal", self._check_terminal(self.terminal))
+        set_("canonical", tuple(self._check_items(self.canonical, Canonical, "canonical")))
+        set_("path", tuple(self._check_items(self.path, PathConstraint, "path")))
+        self._check_functions()
+
+    # -- validation helpers -------------------------------------------------
+    def _set_horizon(self):
+        T = self.T
+        if np.ndim(T) == 0:
+            T = float(T)
+            if not np.isfinite(T) or T <= 0:
+                raise ProblemError(f"T: got {T}; the horizon must be a finite number > 0.")
+            object.__setattr__(self, "T", T)
+            object.__setattr__(self, "T_guess", T)
+            return
+        lo, hi = _vector(T, 2, "T (free horizon bounds)")
+        if lo <= 0 or lo > hi:
+            raise ProblemError(f"T: free-horizon bounds ({lo}, {hi}) must satisfy 0 < lower ≤ upper.")
+        object.__setattr__(self, "T", (float(lo), float(hi)))
+        guess = 0.5 * (lo + hi) if self.T_guess is None else float(self.T_guess)
+        if not lo <= guess <= hi:
+            raise ProblemError(f"T_guess: {guess} lies outside the horizon bounds ({lo}, {hi}).")
+        object.__setattr__(self, "T_guess", guess)
+
+    def _check_terminal(self, terminal) -> dict:
+        if not isinstance(terminal, Mapping):
+            raise ProblemError("terminal: give a dict {state name: value}, e.g. {'x1': 10.0}.")
+        out = {}
+        for key, value in terminal.items():
+            if key not in self.states:
+                raise ProblemError(f"terminal: {key!r} is not a state; states are {list(self.states)}.")
+            v = float(value)
+            if not np.isfinite(v):
+                raise ProblemError(f"terminal[{key!r}]: {value} is not finite.")
+            out[key] = v
+        return out
+
+    @staticmethod
+    def _check_items(items, cls, fieldname):
+        if isinstance(items, cls):
+            items = [items]
+        names = set()
+        for item in items:
+            if not isinstance(item, cls):
+                raise ProblemError(f"{fieldname}: entries must be {cls.__name__} objects, got {type(item).__name__}.")
+            if item.name in names:
+                raise ProblemError(f"{fieldname}: the name {item.name!r} is used twice; names must be unique.")
+            names.add(item.name)
+            yield item
+
+    def _check_functions(self):
+        """Evaluate every function once on floats at (0, x0, u, p) and trace it once."""
+        import casadi as ca
+
+        n, r, q = len(self.states), len(self.controls), len(self.params)
+        u = _inside(*self.control_bounds)
+        args = (0.0, self.x0.copy(), u, self.param_guess.copy())
+        f0 = trace.numeric(self.dynamics, args, n, "dynamics")
+        if not np.isfinite(f0).all():
+            bad = [self.states[i] for i in np.nonzero(~np.isfinite(f0))[0]]
+            raise ProblemError(f"dynamics: returns NaN/inf at t=0, x0, u={u.tolist()} (entries {bad}); check for 0/0 or log(0).")
+        sym = (ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("u", r), ca.SX.sym("p", q))
+        trace.symbolic(self.dynamics, sym, n, "dynamics")
+        term_args = (self.T_guess, self.x0.copy(), self.param_guess.copy())
+        checks = [("running_cost", self.running_cost, args), ("terminal_cost", self.terminal_cost, term_args)]
+        for c in self.canonical:
+            checks += [(f"canonical[{c.name}].running", c.running, args), (f"canonical[{c.name}].terminal", c.terminal, term_args)]
+        checks += [(f"path[{g.name}]", g.fun, args) for g in self.path]
+        for fieldname, fn, a in checks:
+            if fn is None:
+                continue
+            if not callable(fn):
+                raise ProblemError(f"{fieldname}: must be a function, got {type(fn).__name__}.")
+            value = trace.numeric(fn, a, 1, fieldname)
+            if not np.isfinite(value).all():
+                raise ProblemError(f"{fieldname}: returns NaN/inf at the initial point; check its formula.")
+
+    # -- derived facts ------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return len(self.states)
+
+    @property
+    def r(self) -> int:
+        return len(self.controls)
+
+    @property
+    def free_T(self) -> bool:
+        return isinstance(self.T, tuple)
+
+    @property
+    def T_bounds(self) -> tuple[float, float]:
+        return self.T if self.free_T else (self.T, self.T)
+
+    def with_(self, **changes) -> "Problem":
+        """A copy with some fields changed (validated again)."""
+        from dataclasses import fields, replace
+
+        known = {f.name for f in fields(self)}
+        unknown = set(changes) - known
+        if unknown:
+            raise ProblemError(f"with_: unknown field(s) {sorted(unknown)}; fields are {sorted(known)}.")
+        return replace(self, **changes)

@@ -1,0 +1,121 @@
+"""The Strategy interface, the worst-violation helper, and the Direct strategy.
+
+A strategy builds the problem's functionals (which may add smoothed
+constraint integrals or penalty terms) and runs the outer continuation loop,
+one NLP solve per outer step, recording each step.  ``Direct`` is the
+strategy for problems without continuous inequality constraints: one NLP
+with the cost, the terminal equalities and the canonical constraints.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ProblemError
+from ..functionals import FunctionalSet
+from ..solution import Status
+
+__all__ = ["Strategy", "Direct", "strategy_from", "judge", "worst_constraint"]
+
+
+class Strategy:
+    """Base class.  Subclasses set ``name`` and implement ``functionals`` and ``run``."""
+
+    name = "strategy"
+    n_extra = 0
+
+    def functionals(self, layout) -> FunctionalSet:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def extra_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lower, upper, initial guess) of the strategy's own decision variables."""
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+
+    def run(self, run) -> tuple:  # pragma: no cover - interface
+        """Run the outer loop; return (z, w, Status, message)."""
+        raise NotImplementedError
+
+    def settings(self) -> dict:
+        return {k: v for k, v in vars(self).items() if not k.startswith("_")}
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.settings().items())
+        return f"{type(self).__name__}({args})"
+
+
+def base_functionals(layout, n_w: int = 0, w_names=()) -> tuple[FunctionalSet, object]:
+    """A FunctionalSet with the standard constraints added, and the user's cost J."""
+    fs = FunctionalSet(layout, n_w=n_w, w_names=tuple(w_names))
+    J = fs.cost()
+    fs.add_standard_constraints()
+    return fs, J
+
+
+class Direct(Strategy):
+    """No continuous inequality constraints: a single NLP solve."""
+
+    name = "direct"
+
+    def functionals(self, layout) -> FunctionalSet:
+        if layout.problem.path:
+            names = [g.name for g in layout.problem.path]
+            raise ProblemError(
+                f"strategy: the problem has continuous constraints {names}; 'direct' ignores none of them. "
+                "Use strategy='exact-penalty', 'penalty' or 'transcription'."
+            )
+        fs, J = base_functionals(layout)
+        fs.set_objective(J)
+        return fs
+
+    def run(self, run) -> tuple:
+        res = run.solve_nlp(np.zeros(0), run.z0)
+        ver = run.verify(res.z)
+        run.record(step=1, cost=res.f, violation=ver["max_violation"], nit=res.nit, nlp_status=res.status)
+        status, message = judge(res, ver, run.tol)
+        return res.z, np.zeros(0), status, message
+
+
+def worst_constraint(ver: dict) -> tuple[str, float, float]:
+    """(name, violation, t) of the most violated item in a verify() report."""
+    items = [(name, c["max"], c["t"]) for name, c in ver.get("constraints", {}).items()]
+    items += [(f"terminal[{k}]", abs(v), ver.get("T", np.nan)) for k, v in ver.get("terminal_errors", {}).items()]
+    items.append(("horizon", ver.get("horizon_violation", 0.0), ver.get("T", np.nan)))
+    return max(items, key=lambda it: it[1], default=("none", 0.0, np.nan))
+
+
+def judge(res, ver: dict, tol: float) -> tuple[Status, str]:
+    """The Status of one NLP result given its verify() report."""
+    if res.status == "interrupted":
+        return Status.INTERRUPTED, res.message
+    if res.status == "numerical":
+        return Status.NUMERICAL, res.message
+    if not ver.get("ok", True):
+        return Status.NUMERICAL, ver.get("message", "re-simulation failed")
+    feasible = ver["max_violation"] <= tol
+    if res.success and feasible:
+        return Status.SUCCESS, f"{res.message}; max violation {ver['max_violation']:.2e}"
+    if res.success:
+        name, v, t = worst_constraint(ver)
+        return Status.VERIFY_FAILED, f"{name} violated by {v:.3g} at t = {t:.6g} (tolerance {tol:g})"
+    if res.status == "max_iter":
+        return Status.MAX_ITER, res.message
+    return Status.NLP_FAILED, res.message
+
+
+def strategy_from(value, problem=None) -> Strategy:
+    """Resolve a name, a class or an instance; None picks the default for the problem."""
+    from . import table
+
+    if value is None:
+        value = "exact-penalty" if (problem is not None and problem.path) else "direct"
+    if isinstance(value, Strategy):
+        return value
+    if isinstance(value, type) and issubclass(value, Strategy):
+        return value()
+    if isinstance(value, str):
+        tab = table()
+        try:
+            return tab[value.lower()]()
+        except KeyError:
+            raise ProblemError(f"strategy: unknown strategy {value!r}; use one of {sorted(tab)}.") from None
+    raise ProblemError(f"strategy: {value!r} is not a strategy; give a name such as 'direct' or a Strategy.")

@@ -1,0 +1,89 @@
+"""Calling the user's plain Python functions on CasADi symbols or on floats.
+
+A user writes f(t, x, u, p) with numpy-style operations.  With CasADi's numpy
+mode on, ``np.sin``, ``np.where``, ``np.maximum`` and ``@`` act on SX symbols,
+so the same function is traced once into an SX expression (for the
+Evaluator, which differentiates it) and evaluated on floats (for verify(),
+which must not depend on the traced graph).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import casadi as ca
+import numpy as np
+
+from .errors import ProblemError
+
+try:  # casadi >= 3.7: numpy functions dispatch on casadi values
+    ca.GlobalOptions.setNumpyMode(1)
+except AttributeError:  # pragma: no cover - older casadi keeps legacy dispatch
+    pass
+
+
+def _flatten(value: Any) -> list:
+    """Flatten a returned scalar, list, tuple, array or casadi matrix."""
+    if isinstance(value, (ca.SX, ca.MX, ca.DM)):
+        return [value[i] for i in range(value.numel())]
+    if isinstance(value, (list, tuple)):
+        out: list = []
+        for item in value:
+            out.extend(_flatten(item))
+        return out
+    if isinstance(value, np.ndarray):
+        if value.dtype == object:
+            return _flatten(list(value.ravel()))
+        return list(value.ravel())
+    return [value]
+
+
+def symbolic(fn: Callable, args: tuple, size: int | None, field: str) -> ca.SX:
+    """Trace ``fn(*args)`` into an SX column vector of length ``size``.
+
+    ``size=None`` accepts any length.  Raises ProblemError naming ``field``
+    when the function raises or returns the wrong number of entries.
+    """
+    try:
+        value = fn(*args)
+    except Exception as exc:  # the user's code: report it against the field
+        raise ProblemError(
+            f"{field}: calling it on symbols raised {type(exc).__name__}: {exc}. "
+            "Write it with numpy-style operations (np.sin, np.where, np.maximum, @) "
+            "or casadi functions, indexing states as x[0], x[1], ..."
+        ) from exc
+    entries = _flatten(value)
+    if size is not None and len(entries) != size:
+        raise ProblemError(
+            f"{field}: returned {len(entries)} value(s), expected {size}. "
+            f"Return a list or array of length {size}."
+        )
+    try:
+        return ca.vertcat(*[ca.SX(e) for e in entries]) if entries else ca.SX(0, 1)
+    except Exception as exc:
+        raise ProblemError(
+            f"{field}: returned something that is not a number or casadi expression "
+            f"({type(exc).__name__}: {exc}). Return numbers or expressions of t, x, u, p."
+        ) from exc
+
+
+def numeric(fn: Callable, args: tuple, size: int | None, field: str) -> np.ndarray:
+    """Evaluate ``fn(*args)`` on floats and return a float vector."""
+    try:
+        value = fn(*args)
+    except Exception as exc:
+        raise ProblemError(
+            f"{field}: calling it on numbers raised {type(exc).__name__}: {exc}. "
+            "It must accept numpy float arrays as well as symbols."
+        ) from exc
+    entries = _flatten(value)
+    try:
+        out = np.array([float(e) for e in entries], dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"{field}: returned a non-numeric value on numbers ({exc}).") from exc
+    if size is not None and out.size != size:
+        raise ProblemError(
+            f"{field}: returned {out.size} value(s), expected {size}. "
+            f"Return a list or array of length {size}."
+        )
+    return out

@@ -64,10 +64,10 @@ class FunctionalSet:
 
     # -- symbols a strategy writes with ----------------------------------------
     def point_args(self) -> tuple:
-        return (self.t, self.x, self.u, self.p)
+        return (self.t, trace.as_array(self.x), trace.as_array(self.u), trace.as_array(self.p))
 
     def terminal_args(self) -> tuple:
-        return (self.T, self.xT, self.p)
+        return (self.T, trace.as_array(self.xT), trace.as_array(self.p))
 
     def integral(self, integrand: ca.SX, name: str) -> ca.SX:
         """Register ∫_0^T integrand dt as an extra state; return its symbol."""

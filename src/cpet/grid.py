@@ -100,6 +100,23 @@ class Layout:
         lb[self.slices["params"]], ub[self.slices["params"]] = pb.param_bounds
         return lb, ub
 
+    def typical(self) -> np.ndarray:
+        """Typical magnitude of each z entry, for variable scaling in the NLP.
+
+        Controls: the larger finite bound magnitude (1 if unbounded); θ and T: the
+        horizon guess; parameters: |guess| or 1.  Strategy variables: 1.
+        """
+        pb = self.problem
+        out = np.ones(self.n)
+        lo, hi = pb.control_bounds
+        mag = np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0), np.where(np.isfinite(hi), np.abs(hi), 0))
+        out[self.slices["sigma"]] = np.tile(np.where(mag > 0, mag, 1.0), self.n_nodes)
+        out[self.slices["theta"]] = pb.T_guess
+        out[self.slices["T"]] = pb.T_guess
+        g = np.abs(pb.param_guess)
+        out[self.slices["params"]] = np.where(g > 0, g, 1.0)
+        return out
+
     # -- the map z -> (sigma, theta, params), symbolic or numeric -------------
     def split(self, z, T_fixed):
         """Return (sigma rows [n_nodes × r], theta [p], params) from z (SX or ndarray)."""

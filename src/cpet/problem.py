@@ -218,7 +218,8 @@ class Problem:
         if not np.isfinite(f0).all():
             bad = [self.states[i] for i in np.nonzero(~np.isfinite(f0))[0]]
             raise ProblemError(f"dynamics: returns NaN/inf at t=0, x0, u={u.tolist()} (entries {bad}); check for 0/0 or log(0).")
-        sym = (ca.SX.sym("t"), ca.SX.sym("x", n), ca.SX.sym("u", r), ca.SX.sym("p", q))
+        sym = (ca.SX.sym("t"), trace.as_array(ca.SX.sym("x", n)), trace.as_array(ca.SX.sym("u", r)),
+               trace.as_array(ca.SX.sym("p", q)))
         trace.symbolic(self.dynamics, sym, n, "dynamics")
         term_args = (self.T_guess, self.x0.copy(), self.param_guess.copy())
         checks = [("running_cost", self.running_cost, args), ("terminal_cost", self.terminal_cost, term_args)]

@@ -41,7 +41,8 @@ class Run:
     def solve_nlp(self, w, z0, lbz=None, ubz=None):
         lbg, ubg = self.fs.bounds_g
         nlp = NLP(self.evaluator, np.asarray(w, dtype=float), np.asarray(z0, dtype=float),
-                  self.lbz if lbz is None else lbz, self.ubz if ubz is None else ubz, lbg, ubg)
+                  self.lbz if lbz is None else lbz, self.ubz if ubz is None else ubz, lbg, ubg,
+                  scale=self.layout.typical())
         res = self.backend.solve(nlp)
         self.nit += res.nit
         return res

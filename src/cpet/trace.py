@@ -22,8 +22,22 @@ except AttributeError:  # pragma: no cover - older casadi keeps legacy dispatch
     pass
 
 
+_ARRAY_INTERFACE = getattr(ca, "ArrayInterface", ())
+
+
+def as_array(vector: ca.SX) -> np.ndarray:
+    """An SX column as a 1-D numpy object array of SX scalars.
+
+    User code then has numpy's 1-D semantics: ``x[0]``, ``A @ x``,
+    ``x @ Q @ x`` and ``np.sin(x)`` all mean what they mean on floats.
+    """
+    return np.array([vector[i] for i in range(vector.numel())] or [], dtype=object)
+
+
 def _flatten(value: Any) -> list:
     """Flatten a returned scalar, list, tuple, array or casadi matrix."""
+    if _ARRAY_INTERFACE and isinstance(value, _ARRAY_INTERFACE):
+        value = ca.SX(value)
     if isinstance(value, (ca.SX, ca.MX, ca.DM)):
         return [value[i] for i in range(value.numel())]
     if isinstance(value, (list, tuple)):

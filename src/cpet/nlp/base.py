@@ -27,6 +27,10 @@ class NLP:
     ubz: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
+    scale: np.ndarray | None = None   # typical magnitude of each z entry (variable scaling)
+
+    def typical(self) -> np.ndarray:
+        return np.ones_like(self.z0) if self.scale is None else np.asarray(self.scale, dtype=float)
 
     def violation(self, F: np.ndarray, z: np.ndarray) -> float:
         g = F[1:]

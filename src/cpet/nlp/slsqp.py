@@ -25,7 +25,7 @@ class SLSQP:
 
     name = "slsqp"
 
-    def __init__(self, ftol: float = 1e-12, maxiter: int = 500, objective_scale="auto"):
+    def __init__(self, ftol: float = 1e-10, maxiter: int = 500, objective_scale="auto"):
         self.ftol, self.maxiter, self.objective_scale = float(ftol), int(maxiter), objective_scale
 
     def solve(self, nlp: NLP, callback=None) -> NLPResult:
@@ -45,33 +45,37 @@ class SLSQP:
                 best.offer(z, F)
             return cache[key]
 
+        D = nlp.typical()
         z0 = np.clip(np.asarray(nlp.z0, dtype=float), nlp.lbz, nlp.ubz)
         F0, _ = fj(z0)
         scale = self._scale(F0[0])
         eq = np.nonzero(nlp.lbg == nlp.ubg)[0]
         lo = np.nonzero((nlp.lbg != nlp.ubg) & np.isfinite(nlp.lbg))[0]
         hi = np.nonzero((nlp.lbg != nlp.ubg) & np.isfinite(nlp.ubg))[0]
+        # SLSQP works in scaled variables ζ = z / D (D: typical magnitudes)
+        G = lambda c: fj(c * D)  # noqa: E731
         cons = []
         if eq.size:
-            cons.append({"type": "eq", "fun": lambda z: fj(z)[0][1:][eq] - nlp.lbg[eq], "jac": lambda z: fj(z)[1][1:][eq]})
+            cons.append({"type": "eq", "fun": lambda c: G(c)[0][1:][eq] - nlp.lbg[eq], "jac": lambda c: G(c)[1][1:][eq] * D})
         if lo.size:
-            cons.append({"type": "ineq", "fun": lambda z: fj(z)[0][1:][lo] - nlp.lbg[lo], "jac": lambda z: fj(z)[1][1:][lo]})
+            cons.append({"type": "ineq", "fun": lambda c: G(c)[0][1:][lo] - nlp.lbg[lo], "jac": lambda c: G(c)[1][1:][lo] * D})
         if hi.size:
-            cons.append({"type": "ineq", "fun": lambda z: nlp.ubg[hi] - fj(z)[0][1:][hi], "jac": lambda z: -fj(z)[1][1:][hi]})
+            cons.append({"type": "ineq", "fun": lambda c: nlp.ubg[hi] - G(c)[0][1:][hi], "jac": lambda c: -G(c)[1][1:][hi] * D})
 
-        def on_iter(zk, *_):
+        def on_iter(ck, *_):
             counts["nit"] += 1
             if callback is not None:
-                callback(zk)
+                callback(ck * D)
 
-        bounds = list(zip(np.where(np.isfinite(nlp.lbz), nlp.lbz, None), np.where(np.isfinite(nlp.ubz), nlp.ubz, None)))
+        lbs, ubs = nlp.lbz / D, nlp.ubz / D
+        bounds = list(zip(np.where(np.isfinite(lbs), lbs, None), np.where(np.isfinite(ubs), ubs, None)))
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 res = minimize(
-                    lambda z: fj(z)[0][0] * scale,
-                    z0,
-                    jac=lambda z: fj(z)[1][0] * scale,
+                    lambda c: G(c)[0][0] * scale,
+                    z0 / D,
+                    jac=lambda c: G(c)[1][0] * scale * D,
                     method="SLSQP",
                     bounds=bounds,
                     constraints=cons,
@@ -82,7 +86,7 @@ class SLSQP:
             return self._partial(best, ev, "interrupted", "interrupted by the user (KeyboardInterrupt)", counts)
         except NumericalFailure as exc:
             return self._partial(best, ev, "numerical", f"NaN or inf in the functionals at an iterate ({exc})", counts)
-        z = np.clip(res.x, nlp.lbz, nlp.ubz)
+        z = np.clip(res.x * D, nlp.lbz, nlp.ubz)
         F = ev.values(z, w)
         status = "converged" if res.success else ("max_iter" if res.status == 9 else "failed")
         return NLPResult(z, float(F[0]), bool(res.success), status, str(res.message), int(res.nit), ev.nfev, ev.njev)

@@ -77,6 +77,11 @@ class Evaluator:
         return self._c.build_seconds if self.rebuilt else 0.0
 
     @property
+    def function(self) -> ca.Function:
+        """The compiled functionals F(z, data, w), for backends that differentiate themselves (IPOPT)."""
+        return self._c.fun
+
+    @property
     def s_grid(self) -> np.ndarray:
         return self._c.s_grid
 

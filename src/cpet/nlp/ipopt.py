@@ -32,7 +32,7 @@ class IPOPT:
     def _solver(self, ev) -> ca.Function:
         key = (ev.key, self.tol, self.maxiter, self.hessian)
         if key not in _SOLVERS:
-            fun = ev._c.fun
+            fun = ev.function
             z = ca.MX.sym("z", fun.size1_in(0))
             par = ca.MX.sym("par", fun.size1_in(1) + fun.size1_in(2))
             F = fun(z, par[: fun.size1_in(1)], par[fun.size1_in(1):])

@@ -141,9 +141,14 @@ def _w(w, n_w: int) -> np.ndarray:
 
 
 def _point_function(fs: FunctionalSet) -> ca.Function:
-    """rhs(t, x, u, p, w, e) = (f, 1, L_1..L_q): the augmented right-hand side per unit time."""
-    rhs = ca.vertcat(fs.dynamics, 1, *fs.integrands)
-    return ca.Function("rhs", [fs.t, fs.x, fs.u, fs.p, fs.w, fs.e], [rhs])
+    """rhs(t, x, u, p, w, e, θ) = dy/ds = (θ f, θ, θ L_j or L_j): the augmented right-hand side.
+
+    Integrals in t carry the factor θ = dt/ds; integrals in s (Δ of (5.30)) do not.
+    """
+    th = ca.SX.sym("theta")
+    quad = [th * L if m == "t" else L for L, m in zip(fs.integrands, fs.measures)]
+    rhs = ca.vertcat(th * fs.dynamics, th, *quad)
+    return ca.Function("rhs", [fs.t, fs.x, fs.u, fs.p, fs.w, fs.e, th], [rhs])
 
 
 def _output_function(fs: FunctionalSet) -> ca.Function:
@@ -226,7 +231,7 @@ def _step_function(rhs, tab, lay, h) -> ca.Function:
     params = ca.SX.sym("p", len(pb.params))
     w = ca.SX.sym("w", rhs.size1_in(4))
     e = ca.SX.sym("e", rhs.size1_in(5))
-    f = lambda yy, uu: th * rhs(yy[n], yy[:n], uu, params, w, e)  # noqa: E731
+    f = lambda yy, uu: rhs(yy[n], yy[:n], uu, params, w, e, th)  # noqa: E731
     ynext = step(f, ysym, h, tab, lambda i: (us[:, i],))
     return ca.Function("step", [ysym, us, th, params, w, e], [ynext])
 

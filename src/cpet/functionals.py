@@ -44,6 +44,7 @@ class FunctionalSet:
     w_names: tuple[str, ...] = ()
     integrands: list = field(default_factory=list)
     integrand_names: list = field(default_factory=list)
+    measures: list = field(default_factory=list)
     outputs: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -69,11 +70,18 @@ class FunctionalSet:
     def terminal_args(self) -> tuple:
         return (self.T, trace.as_array(self.xT), trace.as_array(self.p))
 
-    def integral(self, integrand: ca.SX, name: str) -> ca.SX:
-        """Register ∫_0^T integrand dt as an extra state; return its symbol."""
+    def integral(self, integrand: ca.SX, name: str, measure: str = "t") -> ca.SX:
+        """Register an integral as an extra state of the sweep; return its symbol.
+
+        ``measure="t"``: ∫_0^T integrand dt (= ∫_0^1 θ(s) integrand ds);
+        ``measure="s"``: ∫_0^1 integrand ds in scaled time, as in Δ of (5.30).
+        """
+        if measure not in ("t", "s"):
+            raise ValueError(f"measure: got {measure!r}; use 't' or 's'.")
         q = ca.SX.sym(f"Q_{name}")
         self.integrands.append(ca.SX(integrand))
         self.integrand_names.append(name)
+        self.measures.append(measure)
         self._q.append(q)
         return q
 

@@ -17,6 +17,9 @@ from .solution import Solution as Solution
 from .solution import Status as Status
 from .solve import solve as solve
 from .strategies import Direct as Direct
+from .strategies import ExactPenalty as ExactPenalty
+from .strategies import Penalty as Penalty
+from .strategies import Transcription as Transcription
 from .strategies import Strategy as Strategy
 from .verify import verify as verify
 

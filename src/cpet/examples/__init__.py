@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from ..errors import ProblemError
 from .base import Example
-from . import lq, robot, teo
+from . import crane, lq, rayleigh, robot, teo
 
-_MODULES = (robot, lq, teo)
+_MODULES = (robot, lq, teo, crane, rayleigh)
 
 EXAMPLES: dict[str, Example] = {ex.name: ex for mod in _MODULES for ex in mod.EXAMPLES}
 

@@ -86,6 +86,17 @@ def _riccati() -> tuple[float, float]:
 
 EXAMPLES = (
     Example(
+        name="teo",
+        summary="Teo, Goh & Wong: x2 − 8(t − 0.5)² + 0.5 ≤ 0 for all t",
+        source="thesis Example 5.1, J* = 0.175101803 (p = 20)",
+        factory=teo,
+        thesis_value=0.175101803,
+        reference_value=0.172700,
+        reference_source="CasADi + IPOPT Radau, 20 equal intervals (problems.md); continuous 0.169822",
+        grid=ControlGrid(p=20),
+        strategy="exact-penalty",
+    ),
+    Example(
         name="teo-free",
         summary="Example 5.1 without its path constraint (LQ with |u| ≤ 20)",
         source="thesis Example 5.1, constraint removed",

@@ -1,19 +1,14 @@
 """How continuous inequality constraints enter the NLP: one small class per strategy."""
 
 from .base import Direct, Strategy, strategy_from
+from .exact_penalty import ExactPenalty
+from .penalty import Penalty
+from .transcription import Transcription
 
 
 def table() -> dict:
     """Name -> Strategy class, for the CLI and ``strategy_from``."""
-    out = {"direct": Direct}
-    for modname, cls in (("transcription", "Transcription"), ("penalty", "Penalty"), ("exact_penalty", "ExactPenalty")):
-        try:
-            mod = __import__(f"{__name__}.{modname}", fromlist=[cls])
-        except ImportError:
-            continue
-        klass = getattr(mod, cls)
-        out[klass.name] = klass
-    return out
+    return {cls.name: cls for cls in (Direct, Transcription, Penalty, ExactPenalty)}
 
 
-__all__ = ["Strategy", "Direct", "strategy_from", "table"]
+__all__ = ["Strategy", "Direct", "Transcription", "Penalty", "ExactPenalty", "strategy_from", "table"]

@@ -75,6 +75,108 @@ class Direct(Strategy):
         return res.z, np.zeros(0), status, message
 
 
+class Margins:
+    """Tightenings η_i ≥ 0 of the continuous constraints, g_i + η_i ≤ 0 inside the NLP.
+
+    The NLP sees g only at the RK stage points; verify() sees it on a dense
+    grid.  When verify() finds g_i > tol while the solver's own step-point
+    values are below it, the violation lies *between* grid points and no
+    penalty or transcription parameter can remove it: η_i is raised by 1.5×
+    the gap instead, so the constraint is met at every instant.
+    """
+
+    def __init__(self, problem, offset: int):
+        self.names = [g.name for g in problem.path]
+        self.offset = offset
+        self.eta = np.zeros(len(self.names))
+
+    def exprs(self, fs) -> list:
+        """g_i + η_i, with η_i the strategy inputs w[offset + i]."""
+        return [g + fs.w[self.offset + i] for i, g in enumerate(fs.path_exprs())]
+
+    def raise_for(self, run, z, w, ver) -> bool:
+        """Raise η where a violation is between grid points; True if any was raised."""
+        _, _, G = run.evaluator.trajectory(z, w)
+        raised = False
+        for i, name in enumerate(self.names):
+            v = ver["constraints"].get(name, {}).get("max", -np.inf)
+            on_grid = float(np.max(G[i])) if G.size else -np.inf  # the user's g at the step points
+            if v > run.tol and on_grid < v - 0.5 * run.tol and on_grid <= 0.5 * v:
+                self.eta[i] += 1.5 * (v - on_grid)
+                raised = True
+        return raised
+
+
+class ContinuationStrategy(Strategy):
+    """The outer loop shared by transcription, penalty and exact penalty.
+
+    Subclasses keep their parameters in a ``state`` dict and implement
+    ``start()``, ``w(state)``, ``refine(state)`` (after a verified solve; return
+    False when finished) and ``tighten(state, ver)`` (after a violated one;
+    return False when the budget is exhausted).  Violations between grid
+    points raise the constraint margins instead (see Margins).
+    """
+
+    max_outer = 30
+    max_retries = 2
+
+    def run(self, run):
+        state, z, best, retries = self.start(run), run.z0, None, 0
+        for _ in range(self.max_outer):
+            w = self.w(state)
+            z = self.adjust_start(state, run, z)
+            res = run.solve_nlp(w, z, **self.nlp_kwargs(state, run))
+            ver = run.verify(res.z)
+            action = classify(run, res, ver)
+            run.record(**self.row(state, res), cost=ver["cost"], objective=res.f, violation=ver["max_violation"],
+                       nit=res.nit, nlp_status=res.status, action=action)
+            if action == "stop":
+                status, message = judge(res, ver, run.tol)
+                if best is not None:
+                    return best[0], best[1], status, message + "; the last verified iterate is kept"
+                return res.z, w, status, message
+            z = res.z
+            if action == "retry" and retries < self.max_retries:
+                retries += 1
+                continue
+            retries = 0
+            if action in ("accept", "retry"):
+                note = "" if action == "accept" else f" (NLP: {res.message})"
+                best = (res.z, w, Status.SUCCESS, f"verified feasible, max violation {ver['max_violation']:.2e}{note}")
+                run.best = (res.z, w)
+                if not self.refine(state):
+                    break
+            elif not self.margins.raise_for(run, res.z, w, ver) and not self.tighten(state, ver):
+                break
+        if best is not None:
+            return best
+        name, v, t = worst_constraint(ver)
+        return res.z, w, Status.INFEASIBLE, f"{name} still violated by {v:.3g} at t = {t:.6g} after {len(run.rows)} outer steps"
+
+    def nlp_kwargs(self, state, run) -> dict:
+        return {}
+
+    def adjust_start(self, state, run, z):
+        return z
+
+    def row(self, state, res) -> dict:
+        return {k: v for k, v in state.items() if isinstance(v, float)}
+
+
+def classify(run, res, ver) -> str:
+    """What an outer loop should do after one NLP solve.
+
+    "stop" (interrupted or numerical failure), "accept" (converged and verified
+    feasible), "retry" (feasible but the NLP stopped early), "violated".
+    """
+    if res.status in ("interrupted", "numerical") or not ver.get("ok", True):
+        return "stop"
+    feasible = ver["max_violation"] <= run.tol
+    if feasible:
+        return "accept" if res.success else "retry"
+    return "violated"
+
+
 def worst_constraint(ver: dict) -> tuple[str, float, float]:
     """(name, violation, t) of the most violated item in a verify() report."""
     items = [(name, c["max"], c["t"]) for name, c in ver.get("constraints", {}).items()]

@@ -1,0 +1,65 @@
+"""The Chapter 4 penalty scheme, Algorithm 4.1.
+
+    minimize  J + γ Σ_i ∫_0^T L_ε(g_i + η_i) dt      (4.23)
+
+with only terminal equalities (and canonical constraints) kept as
+constraints.  γ ← 10γ until verify() finds every constraint met; then
+ε ← ε/10, until ε ≤ eps_min.  η_i are the between-grid-point margins
+(``base.Margins``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import ContinuationStrategy, Margins, base_functionals
+from .smoothing import smoothed
+
+__all__ = ["Penalty"]
+
+
+class Penalty(ContinuationStrategy):
+    """Smoothed-integral penalty with γ and ε continuation (Algorithm 4.1).
+
+    Parameters
+    ----------
+    eps0, gamma0 : first ε and γ.   eps_min : last ε.
+    gamma_max : give up (status infeasible) when γ would exceed this.
+    max_outer : outer-step budget.
+    """
+
+    name = "penalty"
+
+    def __init__(self, eps0=1e-1, gamma0=10.0, eps_min=1e-5, gamma_max=1e12, max_outer=30):
+        self.eps0, self.gamma0, self.eps_min = float(eps0), float(gamma0), float(eps_min)
+        self.gamma_max, self.max_outer = float(gamma_max), int(max_outer)
+
+    def functionals(self, layout):
+        pb = layout.problem
+        names = ("eps", "gamma", *[f"eta[{g.name}]" for g in pb.path])
+        fs, J = base_functionals(layout, n_w=2 + len(pb.path), w_names=names)
+        self.margins = Margins(pb, offset=2)
+        penalty = 0
+        for g, expr in zip(pb.path, self.margins.exprs(fs)):
+            penalty = penalty + fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]")
+        fs.set_objective(J + fs.w[1] * penalty)
+        return fs
+
+    def start(self, run) -> dict:
+        return {"eps": self.eps0, "gamma": self.gamma0}
+
+    def w(self, state):
+        return np.concatenate([[state["eps"], state["gamma"]], self.margins.eta])
+
+    def row(self, state, res):
+        return {"eps": state["eps"], "gamma": state["gamma"], "margin": float(np.max(self.margins.eta, initial=0.0))}
+
+    def refine(self, state) -> bool:
+        if state["eps"] <= self.eps_min:
+            return False
+        state["eps"] /= 10.0
+        return True
+
+    def tighten(self, state, ver) -> bool:
+        state["gamma"] *= 10.0
+        return state["gamma"] <= self.gamma_max

@@ -1,0 +1,73 @@
+"""Constraint transcription (the MISER method the thesis builds on; (2.8)-(2.12), (4.21)).
+
+Each continuous constraint g_i ≤ 0 becomes the canonical constraint
+
+    −γ_i + ∫_0^T L_ε(g_i + η_i) dt ≤ 0 ,
+
+with the local smoothing L_ε.  The outer loop adjusts γ (feasibility: γ ← γ/10
+while verify() finds the constraint violated) and ε (accuracy: once verify()
+finds every constraint met, ε ← ε/10 and γ restarts at γ_factor·ε), as in
+Algorithm 2.1 for the discrete case.  η_i are the between-grid-point margins
+(see ``base.Margins``; zero unless verify() finds a violation the grid missed).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import ContinuationStrategy, Margins, base_functionals
+from .smoothing import smoothed
+
+__all__ = ["Transcription"]
+
+
+class Transcription(ContinuationStrategy):
+    """Constraint transcription with the ε (accuracy) and γ (feasibility) continuation.
+
+    Parameters
+    ----------
+    eps0 : first ε.   eps_min : stop after a verified solution at ε ≤ eps_min.
+    gamma_factor : γ = gamma_factor·ε at each new ε (0.25 as in (2.9)).
+    gamma_min : give up (status infeasible) when γ falls below this.
+    max_outer : outer-step budget.
+    """
+
+    name = "transcription"
+
+    def __init__(self, eps0=1e-2, eps_min=1e-5, gamma_factor=0.25, gamma_min=1e-14, max_outer=30):
+        self.eps0, self.eps_min, self.gamma_factor = float(eps0), float(eps_min), float(gamma_factor)
+        self.gamma_min, self.max_outer = float(gamma_min), int(max_outer)
+
+    def functionals(self, layout):
+        pb = layout.problem
+        k = len(pb.path)
+        names = ("eps", *[f"gamma[{g.name}]" for g in pb.path], *[f"eta[{g.name}]" for g in pb.path])
+        fs, J = base_functionals(layout, n_w=1 + 2 * k, w_names=names)
+        fs.set_objective(J)
+        self.margins = Margins(pb, offset=1 + k)
+        for i, (g, expr) in enumerate(zip(pb.path, self.margins.exprs(fs))):
+            q = fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]")
+            fs.add(f"transcribed[{g.name}]", q - fs.w[1 + i], -np.inf, 0.0)
+        return fs
+
+    def start(self, run) -> dict:
+        return {"eps": self.eps0, "gammas": np.full(len(run.problem.path), self.gamma_factor * self.eps0)}
+
+    def w(self, state):
+        return np.concatenate([[state["eps"]], state["gammas"], self.margins.eta])
+
+    def row(self, state, res):
+        return {"eps": state["eps"], "gamma": float(np.min(state["gammas"])), "margin": float(np.max(self.margins.eta))}
+
+    def refine(self, state) -> bool:
+        if state["eps"] <= self.eps_min:
+            return False
+        state["eps"] /= 10.0
+        state["gammas"] = np.full_like(state["gammas"], self.gamma_factor * state["eps"])
+        return True
+
+    def tighten(self, state, ver) -> bool:
+        """γ_i ← γ_i/10 for the constraints verify() found violated (all if none is named)."""
+        violated = [i for i, name in enumerate(self.margins.names) if ver["constraints"].get(name, {}).get("max", 0) > 0]
+        state["gammas"][violated if violated else slice(None)] /= 10.0
+        return bool(np.min(state["gammas"]) >= self.gamma_min)

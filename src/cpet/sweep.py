@@ -273,6 +273,11 @@ class _Check(_Task):
         from .verify import verify
 
         problem = self.problem(params)
+        names = {k: list(getattr(problem, k)) for k in ("states", "controls", "params")}
+        tuned = {k: list(self.settings["names"].get(k, [])) for k in names}
+        if names != tuned:
+            raise ProblemError(f"check: the tuned solution ({self.settings['source']}: {tuned}) is not a solution of "
+                               f"this problem ({problem.name}: {names}); check a solution of the same example.")
         layout = ControlGrid(**self.settings["grid"]).layout(problem)
         z = np.asarray(self.settings["z"], dtype=float)
         if z.size != layout.n:
@@ -316,7 +321,7 @@ def _check_row(ver: dict, tol: float) -> dict:
     from .strategies.base import worst_constraint
 
     mv = float(ver.get("max_violation", math.nan))
-    name, _, t = worst_constraint(ver) if ver.get("constraints") else ("", math.nan, math.nan)
+    name, _, t = worst_constraint(ver)
     ok = bool(mv <= tol)
     return {"state": "done", "status": "FEASIBLE" if ok else "VIOLATED", "success": ok, "value": mv,
             "cost": ver.get("cost"), "max_violation": mv, "worst": name, "worst_t": t, "error": ""}
@@ -498,7 +503,8 @@ def _settings(factory, solve_kwargs, check) -> tuple[type, dict]:
     if check is not None:
         sol = check if isinstance(check, Solution) else Solution.load(check)
         core = sol.z[: sol.z.size - sol.n_extra]
-        return _Check, {**kw, "grid": dict(sol.grid), "z": core.tolist(), "source": sol.problem_name}
+        names = {k: list(sol.names.get(k, [])) for k in ("states", "controls", "params")}
+        return _Check, {**kw, "grid": dict(sol.grid), "z": core.tolist(), "source": sol.problem_name, "names": names}
     if ex is not None and ex.runner is not None and set(kw) - {"grid", "strategy", "nlp"}:
         raise ProblemError(f"solve_kwargs: example {ex.name!r} runs its own solver; only 'grid' (its p), "
                            f"'strategy' and 'nlp' apply, got {sorted(kw)}.")

@@ -87,6 +87,11 @@ class Layout:
             start += size
         self.n = start
 
+    @property
+    def n_core(self) -> int:
+        """Length of z without the strategy's own variables."""
+        return self.slices["extra"].start
+
     # -- bounds ---------------------------------------------------------------
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         pb, p = self.problem, self.grid.p
@@ -156,13 +161,22 @@ class Layout:
 
     # -- initial guesses --------------------------------------------------------
     def initial_guess(self, control=None, extra=None, T=None) -> np.ndarray:
-        """z0 from a constant control, a function u(t), or an earlier Solution (re-gridded).
+        """z0 from a constant control, a function u(t), an earlier Solution (re-gridded),
+        or a full decision vector of this layout without the strategy block (an ndarray
+        of length ``n_core``: σ, θ, T, params).
 
         Durations start equal (θ_k = T); parameters start at ``param_guess``.
         """
         from .solution import Solution
 
         pb, p = self.problem, self.grid.p
+        if isinstance(control, np.ndarray) and control.ndim == 1 and control.size == self.n_core and self.n_core != pb.r:
+            z = np.zeros(self.n)
+            z[: self.n_core] = control
+            if extra is not None:
+                z[self.slices["extra"]] = extra
+            lb, ub = self.bounds()
+            return np.clip(z, lb, ub)
         z = np.zeros(self.n)
         T0 = pb.T_guess if T is None else float(T)
         params = pb.param_guess

@@ -1,10 +1,14 @@
 """Calling the user's plain Python functions on CasADi symbols or on floats.
 
-A user writes f(t, x, u, p) with numpy-style operations.  With CasADi's numpy
-mode on, ``np.sin``, ``np.where``, ``np.maximum`` and ``@`` act on SX symbols,
-so the same function is traced once into an SX expression (for the
-Evaluator, which differentiates it) and evaluated on floats (for verify(),
-which must not depend on the traced graph).
+A user writes f(t, x, u, p) with numpy-style operations.  Vectors reach the
+function as 1-D numpy object arrays of SX scalars (``as_array``), so ``x[0]``,
+``A @ x``, ``x @ Q @ x``, ``np.sin(x)``, ``np.where(c, a, b)`` and scalar
+``np.maximum`` mean what they mean on floats; the same function is traced
+once into an SX expression (for the Evaluator, which differentiates it) and
+evaluated on floats (for verify(), which must not depend on the traced graph).
+
+CasADi's legacy numpy dispatch (numpy mode −1) is selected: in mode 1, CasADi
+intercepts ``object_array + sx_scalar`` and turns the array into NaN.
 """
 
 from __future__ import annotations
@@ -16,9 +20,9 @@ import numpy as np
 
 from .errors import ProblemError
 
-try:  # casadi >= 3.7: numpy functions dispatch on casadi values
-    ca.GlobalOptions.setNumpyMode(1)
-except AttributeError:  # pragma: no cover - older casadi keeps legacy dispatch
+try:  # casadi >= 3.7.3: keep the legacy dispatch, silently (see the module docstring)
+    ca.GlobalOptions.setNumpyMode(-1)
+except AttributeError:  # pragma: no cover - older casadi has only the legacy dispatch
     pass
 
 

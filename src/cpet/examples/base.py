@@ -26,7 +26,7 @@ class Example:
     source: str
     factory: Callable[..., Any]
     thesis_value: float | None = None
-    reference_value: float | None = None
+    reference_value: float | Callable[[], float] | None = None   # a callable is computed on demand
     reference_source: str = ""
     sense: str = "min"
     grid: ControlGrid | None = None
@@ -37,6 +37,11 @@ class Example:
     runner: Callable | None = None
     extra: Callable | None = None   # (solution) -> dict of example-specific numbers
     options: dict = field(default_factory=dict)  # factory keyword defaults for the reproduction
+
+    def reference(self) -> float | None:
+        """The independent reference value (computed on demand when it is a callable)."""
+        ref = self.reference_value
+        return float(ref()) if callable(ref) else ref
 
     def problem(self, **kw):
         """Build the Problem; unknown keyword arguments are a ProblemError naming them."""
@@ -70,7 +75,7 @@ def record_from(example: Example, sol, seconds: float, extra: dict | None = None
         "sense": example.sense,
         "value": float(sol.cost if value is None else value),
         "thesis_value": example.thesis_value,
-        "reference_value": example.reference_value,
+        "reference_value": example.reference(),
         "reference_source": example.reference_source,
         "success": bool(sol.success),
         "status": sol.status.name,

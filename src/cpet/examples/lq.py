@@ -95,7 +95,7 @@ EXAMPLES = (
         summary="linear-quadratic regulator, 2 states, T = 3",
         source="constructed test problem (optimum from the Riccati equation)",
         factory=lq,
-        reference_value=riccati_value(),
+        reference_value=riccati_value,
         reference_source="continuous Riccati equation, scipy DOP853 rtol 1e-12",
         grid=ControlGrid(p=40, family="linear", time_scaling=False),
         extra=lambda sol: {"riccati_value": riccati_value(), "zoh_value_p": zoh_value(sol.grid["p"])},

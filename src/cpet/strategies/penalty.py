@@ -1,11 +1,16 @@
 """The Chapter 4 penalty scheme, Algorithm 4.1.
 
-    minimize  J + γ Σ_i ∫_0^T L_ε(g_i + η_i) dt      (4.23)
+    minimize  J + γ Σ_i ∫_0^1 L_ε(g_i + η_i) ds      (4.23)
 
 with only terminal equalities (and canonical constraints) kept as
 constraints.  γ ← 10γ until verify() finds every constraint met; then
 ε ← ε/10, until ε ≤ eps_min.  η_i are the between-grid-point margins
 (``base.Margins``).
+
+Choice, stated: the integral is taken in scaled time s, as the exact
+penalty's Δ (5.30) is.  Without time scaling ds = dt/T, so this is (4.23)
+with γ rescaled by 1/T; with time scaling it keeps a constraint violated on
+a nearly collapsed interval (θ_k → 0) from becoming free.
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ class Penalty(ContinuationStrategy):
         self.margins = Margins(pb, offset=2)
         penalty = 0
         for g, expr in zip(pb.path, self.margins.exprs(fs)):
-            penalty = penalty + fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]")
+            penalty = penalty + fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]", measure="s")
         fs.set_objective(J + fs.w[1] * penalty)
         return fs
 

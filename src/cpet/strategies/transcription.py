@@ -2,13 +2,15 @@
 
 Each continuous constraint g_i ≤ 0 becomes the canonical constraint
 
-    −γ_i + ∫_0^T L_ε(g_i + η_i) dt ≤ 0 ,
+    −γ_i + ∫_0^1 L_ε(g_i + η_i) ds ≤ 0 ,
 
 with the local smoothing L_ε.  The outer loop adjusts γ (feasibility: γ ← γ/10
 while verify() finds the constraint violated) and ε (accuracy: once verify()
 finds every constraint met, ε ← ε/10 and γ restarts at γ_factor·ε), as in
 Algorithm 2.1 for the discrete case.  η_i are the between-grid-point margins
 (see ``base.Margins``; zero unless verify() finds a violation the grid missed).
+The integral is in scaled time s (as Δ of (5.30)), so a nearly collapsed
+interval cannot hide a violation.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ class Transcription(ContinuationStrategy):
         fs.set_objective(J)
         self.margins = Margins(pb, offset=1 + k)
         for i, (g, expr) in enumerate(zip(pb.path, self.margins.exprs(fs))):
-            q = fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]")
+            q = fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]", measure="s")
             fs.add(f"transcribed[{g.name}]", q - fs.w[1 + i], -np.inf, 0.0)
         return fs
 

@@ -43,7 +43,8 @@ from .errors import ProblemError, SolutionFileError
 __all__ = ["main", "build_parser", "UsageError", "load_user_problem", "write_outputs", "format_step"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
-STEP_KEYS = ("delta", "eps", "gamma", "cost", "violation", "nit")  # shown first, in this order
+STEP_KEYS = (("delta", "δ"), ("eps", "ε"), ("gamma", "γ"), ("cost", "cost"), ("violation", "violation"),
+             ("nit", "iterations"))  # row keys of the strategies and how progress shows them
 
 
 class UsageError(Exception):
@@ -68,14 +69,12 @@ def _err(message: str) -> None:
 
 # -- progress ------------------------------------------------------------------------------
 def format_step(label: str, strategy: str | None, row: dict) -> str:
-    """One progress line for an outer-step row (keys vary by strategy)."""
+    """One progress line for an outer-step row: strategy, δ/ε/γ, cost, violation, iterations."""
     parts = [label] + ([strategy] if strategy else []) + [f"step {row.get('step', '?')}"]
-    keys = [k for k in STEP_KEYS if k in row] + [k for k in row if k not in STEP_KEYS and k != "step"]
-    for k in keys:
-        v = row[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-            continue
-        parts.append(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}")
+    for key, shown in STEP_KEYS:
+        v = row.get(key)
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            parts.append(f"{shown} {v:.4g}")
     return " · ".join(parts)
 
 
@@ -450,7 +449,10 @@ def cmd_solve(args) -> int:
 def _load(path: str):
     from .solution import Solution
 
-    return Solution.load(path)  # SolutionFileError -> exit 2
+    try:
+        return Solution.load(path)  # SolutionFileError -> exit 2
+    except UnicodeDecodeError as exc:  # a binary file; Solution.load lets this through
+        raise UsageError(f"{path}: not a text file, so not a cpet solution file ({exc.reason})") from exc
 
 
 def cmd_show(args) -> int:

@@ -1,0 +1,155 @@
+"""Figures and the HTML report of a solved example, and the report rendered by Chromium.
+
+The solved example is ``teo`` (thesis Example 5.1, the issue's choice: it
+has a continuous state constraint, so every kind of figure appears), on a
+coarse grid (p = 6) to keep the test fast; the screenshot test runs when
+Debian's ``chromium`` is installed and is skipped otherwise.
+"""
+
+from __future__ import annotations
+
+import base64
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from cpet import Solution
+from cpet.plot import FIGURE_NAMES, constraint_values, figures, plot_solution
+from cpet.report import render_html, reproduction_markdown, write_report
+
+P = 6  # coarse grid: the report's structure does not depend on p
+
+
+@pytest.fixture(scope="module")
+def teo_solution():
+    from cpet.examples import EXAMPLES
+
+    if "teo" in EXAMPLES:
+        return EXAMPLES["teo"].reproduce(p=P)[1]
+    from cpet import ControlGrid, solve  # the registry entry is added by the examples issue
+    from cpet.examples.teo import teo
+
+    return solve(teo(), ControlGrid(p=P))
+
+
+@pytest.fixture(scope="module")
+def teo_figures(teo_solution):
+    return figures(teo_solution)
+
+
+@pytest.fixture(scope="module")
+def report_path(teo_solution, teo_figures, tmp_path_factory):
+    return write_report(teo_solution, tmp_path_factory.mktemp("report") / "report.html", figures=teo_figures)
+
+
+# -- figures ------------------------------------------------------------------------------
+def test_every_figure_is_drawn(teo_solution, teo_figures):
+    assert [f.get_label() for f in teo_figures] == list(FIGURE_NAMES)
+    states = teo_figures[0]
+    assert [ax.get_title() for ax in states.axes if ax.get_visible()] == ["x1", "x2"]
+
+
+def test_constraint_recomputed_matches_verify(teo_solution):
+    """g on the RK step grid never exceeds verify()'s dense-grid maximum (10⁴ points per unit s).
+
+    Tolerance 1e-6: the step-grid states come from RK4 (400 steps), verify's
+    from DOP853 at rtol 1e-10; both are far more accurate than that.
+    """
+    g = constraint_values(teo_solution)["g"]
+    assert g.shape == teo_solution.t.shape
+    dense_max = teo_solution.violation["g"]["max"]
+    assert g.max() <= dense_max + 1e-6
+    assert g.max() >= dense_max - 0.05  # the step grid sees the constraint's peak region
+
+
+def test_loaded_solution_plots_what_the_record_has(teo_solution, tmp_path):
+    path = teo_solution.save(tmp_path / "s.json")
+    loaded = Solution.load(path)
+    assert constraint_values(loaded) == {}
+    written = plot_solution(loaded, tmp_path / "figs")
+    assert [p.name for p in written] == [f"{n}.png" for n in FIGURE_NAMES]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
+    constraints = figures(loaded)[2]
+    assert "record only" in constraints.axes[0].get_title()
+
+
+def test_plot_path_must_be_a_directory(teo_solution, tmp_path):
+    target = tmp_path / "file.png"
+    target.write_text("x")
+    with pytest.raises(NotADirectoryError, match="not a directory"):
+        plot_solution(teo_solution, target)
+
+
+# -- the HTML report --------------------------------------------------------------------------
+def test_report_is_self_contained(report_path, teo_solution):
+    text = report_path.read_text()
+    assert "<link" not in text and not re.search(r'src="(?!data:)', text)  # nothing fetched
+    images = re.findall(r'src="data:image/png;base64,([^"]+)"', text)
+    assert len(images) == len(FIGURE_NAMES)
+    assert all(base64.b64decode(b)[:8] == b"\x89PNG\r\n\x1a\n" for b in images)
+
+
+def test_report_tables(report_path, teo_solution):
+    text = report_path.read_text()
+    for heading in ("Problem", "Verification (independent re-simulation)", "Outer iterations", "Timings"):
+        assert f"<h2>{heading}</h2>" in text
+    outer = text.split("<h2>Outer iterations</h2>")[1].split("<h2>")[0]
+    assert outer.count("<tr>") == len(teo_solution.outer) + 1  # header + one row per outer step
+    verification = text.split("<h2>Verification")[1].split("<h2>")[0]
+    assert f"{teo_solution.violation['g']['max']:.10g}" in verification
+    assert "g(t) ≤ 0" in text and "-20 ≤ u ≤ 20" in text
+
+
+def test_report_of_loaded_solution(teo_solution, tmp_path):
+    loaded = Solution.load(teo_solution.save(tmp_path / "s.json"))
+    text = render_html(loaded, figures=[])
+    assert "not stored" in text and "DOP853" in text
+
+
+def test_reproduction_markdown():
+    records = [
+        {"name": "a", "thesis_value": 0.175101803, "reference_value": None, "value": 0.1751, "max_violation": 1.5e-9,
+         "total_seconds": 2.345, "success": True},
+        {"name": "b", "thesis_value": None, "reference_value": 1.0, "value": None, "max_violation": None,
+         "solve_seconds": 1.0, "build_seconds": 0.5, "success": False},
+    ]
+    lines = reproduction_markdown(records).splitlines()
+    assert lines[0].startswith("| example | thesis value | independent reference | cpet value | max violation | seconds")
+    assert lines[2] == "| a | 0.175101803 | — | 0.1751 | 1.5e-09 | 2.35 | yes |"
+    assert lines[3] == "| b | — | 1 | — | — | 1.50 | no |"
+
+
+# -- Chromium ----------------------------------------------------------------------------------
+CHROMIUM = shutil.which("chromium")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+# The line colour of each figure (matplotlib's default cycle): a figure that rendered shows it.
+LINE_COLOURS = {"states": (31, 119, 180), "controls": (255, 127, 14), "constraints": (44, 160, 44),
+                "costates": (148, 103, 189)}
+
+
+def _chromium(tmp_path, *args) -> subprocess.CompletedProcess:
+    cmd = [CHROMIUM, *FLAGS, f"--user-data-dir={tmp_path / 'profile'}", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)")
+def test_chromium_renders_every_figure(report_path, tmp_path):
+    from matplotlib.image import imread
+
+    url = report_path.resolve().as_uri()
+    dom = _chromium(tmp_path, "--dump-dom", url)
+    found = re.search(r'data-figures="(\d+)/(\d+)"', dom.stdout)
+    assert found, f"the page's render check did not run: {dom.stderr[-500:]}"
+    assert found.group(1) == found.group(2) == str(len(FIGURE_NAMES))  # every <img> decoded by the browser
+
+    shot = tmp_path / "report.png"
+    _chromium(tmp_path, "--hide-scrollbars", "--window-size=1200,6000", f"--screenshot={shot}", url)
+    pixels = (imread(shot)[..., :3] * 255).round().astype(int)
+    assert pixels.shape[:2] == (6000, 1200)
+    for name, colour in LINE_COLOURS.items():
+        near = (np.abs(pixels - np.array(colour)).max(axis=-1) <= 12).sum()
+        assert near >= 200, f"figure {name!r}: its line colour {colour} is not in the screenshot ({near} pixels)"

@@ -239,10 +239,11 @@ def cmd_list(args) -> int:
 
     width = max((len(n) for n in EXAMPLES), default=8)
     for name, ex in EXAMPLES.items():
+        reference = ex.reference() if ex.thesis_value is None else None
         if ex.thesis_value is not None:
             value = f"thesis {ex.thesis_value:.10g}"
-        elif ex.reference_value is not None:
-            value = f"ref {ex.reference_value:.10g}"
+        elif reference is not None:
+            value = f"ref {reference:.10g}"
         else:
             value = "—"
         tag = "fast" if ex.fast else "slow"
@@ -279,9 +280,22 @@ def _error_record(ex, exc: Exception) -> dict:
             "p": None, "extra": {}}
 
 
+def _progress_strategy(ex, args) -> str | None:
+    """The strategy name shown in progress lines (resolved as ``solve`` will resolve it)."""
+    label = _strategy_label(args.strategy or ex.strategy)
+    if label is not None or ex.runner is not None:
+        return label
+    from .strategies import strategy_from
+
+    try:
+        return strategy_from(None, ex.problem()).name
+    except Exception:  # noqa: BLE001 - only a label; the solve reports real errors
+        return None
+
+
 def _reproduce_one(ex, args, progress):
     """(record, Solution or None) of one example; a crash becomes an ERROR record."""
-    label = _strategy_label(args.strategy or ex.strategy)
+    label = _progress_strategy(ex, args) if progress.enabled else None
     try:
         with progress.task(ex.name, label) as callback, _relay(callback):
             return ex.reproduce(p=args.p, strategy=args.strategy, nlp=args.nlp)
@@ -477,9 +491,9 @@ def cmd_show(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .plot import plot_solution
-
     sol = _load(args.solution)
+    from .plot import plot_solution  # matplotlib only once the file is known to be good
+
     out = Path(args.out) if args.out else Path(args.solution).resolve().parent
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a directory; give a directory for the figures")

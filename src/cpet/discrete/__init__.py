@@ -1,0 +1,24 @@
+"""Discrete-time optimal control with time delays and all-time-step constraints (thesis Ch. 2).
+
+``DiscreteProblem`` holds the data of (2.1)-(2.4), (2.14)-(2.15) and (2.3);
+``DiscreteEvaluator`` gives every canonical functional with its gradient by
+the delayed costate recursion of Theorem 2.3; ``Transcription`` is
+Algorithm 2.1; ``solve`` runs it on an SQP backend and returns a
+``cpet.Solution`` checked exactly at every step.
+"""
+
+from .check import check as check
+from .check import simulate as simulate
+from .evaluate import DiscreteEvaluator as DiscreteEvaluator
+from .functionals import DiscreteFunctionals as DiscreteFunctionals
+from .problem import DiscreteCanonical as DiscreteCanonical
+from .problem import DiscreteProblem as DiscreteProblem
+from .problem import StepConstraint as StepConstraint
+from .solve import solve as solve
+from .transcription import Transcription as Transcription
+from .transcription import smoothed as smoothed
+
+__all__ = [
+    "DiscreteProblem", "DiscreteCanonical", "StepConstraint", "DiscreteFunctionals", "DiscreteEvaluator",
+    "Transcription", "smoothed", "solve", "check", "simulate",
+]

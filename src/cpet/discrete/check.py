@@ -1,0 +1,82 @@
+"""The exact check of a discrete control: re-simulate on floats and test every k.
+
+A discrete problem has nothing between its steps, so evaluating every
+all-time-step constraint h_i(k, x(k), u(k)), k = 0..M−1, on the states of the
+recursion (2.1) is an exact feasibility check.  The recursion here runs the
+user's own functions on floats (``trace.numeric``), not the traced graph the
+solver differentiated, so it is an independent judge in the sense of verify().
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import trace
+from .problem import DiscreteProblem
+
+__all__ = ["simulate", "check"]
+
+
+def simulate(problem: DiscreteProblem, U: np.ndarray) -> np.ndarray:
+    """x(0..M) of (2.1a)-(2.1c) for controls U (M × r), on floats: (n × M+1)."""
+    pb = problem
+    X = np.empty((pb.n, pb.M + 1))
+    X[:, 0] = pb.x0
+    for k in range(pb.M):
+        X[:, k + 1] = trace.numeric(pb.dynamics, _args(pb, X, U, k), pb.n, "dynamics")
+    return X
+
+
+def _args(pb: DiscreteProblem, X, U, k: int) -> tuple:
+    xd = X[:, k - pb.hx] if k >= pb.hx else pb.phi[k]        # phi row j is k = −hx + j
+    ud = U[k - pb.hu] if k >= pb.hu else pb.gamma[k]
+    return k, X[:, k].copy(), np.array(xd, dtype=float), U[k].copy(), np.array(ud, dtype=float)
+
+
+def _functional(pb, terminal, running, X, U) -> float:
+    total = 0.0 if terminal is None else float(trace.numeric(terminal, (X[:, -1].copy(),), 1, "terminal")[0])
+    if running is not None:
+        total += sum(float(trace.numeric(running, _args(pb, X, U, k), 1, "running")[0]) for k in range(pb.M))
+    return total
+
+
+def check(problem: DiscreteProblem, U: np.ndarray, tol: float = 1e-6) -> dict:
+    """Cost, canonical constraints and every h_i(k) of the control U (M × r), evaluated exactly.
+
+    Returns a verify()-shaped report: ``cost``, ``constraints`` {name: {"max", "t"}} (t is the
+    step k of the largest violation), ``terminal_errors`` (the equality canonicals),
+    ``max_violation``, ``step_values`` (N2 × M), ``x`` and ``ok``.
+    """
+    pb = problem
+    U = np.asarray(U, dtype=float).reshape(pb.M, pb.r)
+    X = simulate(pb, U)
+    ok = bool(np.isfinite(X).all())
+    report: dict = {"ok": ok, "method": "exact: every step k = 0..M-1", "T": float(pb.M), "horizon_violation": 0.0,
+                    "x": X, "constraints": {}, "terminal_errors": {}, "tol": tol}
+    if not ok:
+        report.update(cost=np.nan, max_violation=np.inf, message="the recursion produced NaN or inf")
+        return report
+    report["cost"] = _functional(pb, pb.terminal_cost, pb.running_cost, X, U)
+    for c in pb.canonical:
+        v = _functional(pb, c.terminal, c.running, X, U)
+        if c.kind == "eq":
+            report["terminal_errors"][c.name] = v
+        else:
+            report["constraints"][c.name] = {"max": max(v, 0.0), "t": float(pb.M), "value": v}
+    H = step_values(pb, X, U)
+    for name, row in zip(pb.step_names(), H):
+        k = int(np.argmax(row))
+        report["constraints"][name] = {"max": max(float(row[k]), 0.0), "t": float(k), "value": float(row[k])}
+    report["step_values"] = H
+    viol = [c["max"] for c in report["constraints"].values()] + [abs(v) for v in report["terminal_errors"].values()]
+    report["max_violation"] = float(max(viol, default=0.0))
+    return report
+
+
+def step_values(pb: DiscreteProblem, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """h_i(k, x(k), u(k)) for every scalar constraint i and k = 0..M−1: (N2 × M)."""
+    rows = []
+    for k in range(pb.M):
+        parts = [trace.numeric(g.fun, (k, X[:, k].copy(), U[k].copy()), None, f"step_constraints[{g.name}]") for g in pb.step_constraints]
+        rows.append(np.concatenate(parts) if parts else np.zeros(0))
+    return np.array(rows).T.reshape(-1, pb.M)

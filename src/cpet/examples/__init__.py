@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from ..errors import ProblemError
 from .base import Example
-from . import crane, lq, rayleigh, robot, teo
+from . import crane, logistics, lq, rayleigh, robot, teo
 
-_MODULES = (robot, lq, teo, crane, rayleigh)
+_MODULES = (robot, lq, teo, crane, rayleigh, logistics)
 
 EXAMPLES: dict[str, Example] = {ex.name: ex for mod in _MODULES for ex in mod.EXAMPLES}
 

@@ -341,3 +341,21 @@ def test_console_script():
         pytest.skip("the cpet entry point is not installed next to this interpreter")
     proc = subprocess.run([script, "list"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and fast_set()[0] in proc.stdout
+
+
+@pytest.mark.slow
+def test_readme_example(tmp_path):
+    """The README's own-problem example, through ``cpet solve`` exactly as the README says.
+
+    Exact optimum 3.92·7/18 = 1.52444 (accelerate to the speed limit, cruise, brake); the
+    README quotes 1.540 for p = 10, which a piecewise-constant control cannot beat.
+    """
+    import re
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    code = re.search(r"## Your own problem.*?```python\n(.*?)```", readme, re.S).group(1)
+    (tmp_path / "cart.py").write_text(code)
+    proc = cpet("solve", "cart.py", "--p", 10, "--out", "cart", cwd=tmp_path, timeout=900)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    sol = Solution.load(tmp_path / "cart" / "solution.json")
+    assert 3.92 * 7 / 18 - 1e-6 <= sol.cost <= 1.5405 and sol.max_violation <= 1e-6

@@ -153,3 +153,21 @@ def test_chromium_renders_every_figure(report_path, tmp_path):
     for name, colour in LINE_COLOURS.items():
         near = (np.abs(pixels - np.array(colour)).max(axis=-1) <= 12).sum()
         assert near >= 200, f"figure {name!r}: its line colour {colour} is not in the screenshot ({near} pixels)"
+
+
+def test_reproduction_doc_script(tmp_path):
+    """scripts/make_reproduction_doc.py turns cpet reproduce --json records into docs/reproduction.md."""
+    import json
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "make_reproduction_doc.py"
+    main = runpy.run_path(str(script))["main"]
+    records = [{"name": "a", "thesis_value": 1.0, "reference_value": None, "value": 0.99, "max_violation": 0.0,
+                "total_seconds": 1.0, "success": True}]
+    (tmp_path / "r.json").write_text(json.dumps(records))
+    assert main([str(tmp_path / "r.json"), "--out", str(tmp_path / "doc.md")]) == 0
+    text = (tmp_path / "doc.md").read_text()
+    assert text.startswith("# Reproduction") and "| a | 1 | — | 0.99 | 0 | 1.00 | yes |" in text
+    (tmp_path / "bad.json").write_text("{}")
+    assert main([str(tmp_path / "bad.json"), "--out", str(tmp_path / "x.md")]) == 2

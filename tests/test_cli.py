@@ -325,6 +325,14 @@ def test_usage_errors(argv, fragment, capsys):
     assert len(err) == 1 and err[0].startswith("cpet: error: ") and fragment in err[0], err
 
 
+def test_out_must_be_a_directory(tmp_path, capsys, user_file):
+    occupied = tmp_path / "file"
+    occupied.write_text("x")
+    for argv in (["reproduce", fast_set()[0], "--out", str(occupied)], ["solve", str(user_file), "--out", str(occupied)]):
+        assert main(argv) == 2
+        assert "exists and is not a directory" in capsys.readouterr().err
+
+
 def test_parse_param():
     assert parse_param("p=10,20") == ("p", [10, 20])
     assert parse_param("gain = 0.5, 1e-3 ,x") == ("gain", [0.5, 1e-3, "x"])

@@ -187,19 +187,25 @@ def write_outputs(solution, directory) -> dict:
     Returns {"solution": path, "figures": [paths], "report": path}.
     """
     from .plot import figures as make_figures
+    from .plot import save_figures
     from .report import write_report
 
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
     sol_path = solution.save(directory / "solution.json")
     figs = make_figures(solution)
-    fig_paths = []
-    for fig in figs:
-        target = directory / f"{fig.get_label()}.png"
-        fig.savefig(target, dpi=110)
-        fig_paths.append(target)
+    fig_paths = save_figures(figs, directory)
     report = write_report(solution, directory / "report.html", figures=figs)
     return {"solution": sol_path, "figures": fig_paths, "report": report}
+
+
+def _out_dir(text: str | None) -> Path | None:
+    """The --out directory, checked before any solving starts."""
+    if text is None:
+        return None
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {text}: exists and is not a directory; give a directory (it is created if missing)")
+    return out
 
 
 def _save_interrupted(solution, out: Path | None) -> Path:
@@ -316,7 +322,7 @@ def cmd_reproduce(args) -> int:
     _check_solver_names(args)
     console = _console()
     progress = Progress(console, sys.stdout.isatty())
-    out = Path(args.out) if args.out else None
+    out = _out_dir(args.out)
     records, interrupted = [], False
     for name in names:
         rec, sol = _reproduce_one(get(name), args, progress)
@@ -442,13 +448,13 @@ def cmd_solve(args) -> int:
 
     problem, grid = load_user_problem(args.file)
     _check_solver_names(args)
+    out = _out_dir(args.out)
     grid = _grid_for(grid, args.p)
     strategy = strategy_from(args.strategy, problem)
     console = _console()
     progress = Progress(console, sys.stdout.isatty())
     with progress.task(problem.name, strategy.name) as callback:
         sol = solve(problem, grid, strategy, args.nlp or "slsqp", callback=callback)
-    out = Path(args.out) if args.out else None
     console.print(sol.summary(), markup=False)
     if sol.status is Status.INTERRUPTED:
         _save_interrupted(sol, out)
@@ -494,9 +500,7 @@ def cmd_plot(args) -> int:
     sol = _load(args.solution)
     from .plot import plot_solution  # matplotlib only once the file is known to be good
 
-    out = Path(args.out) if args.out else Path(args.solution).resolve().parent
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out}: exists and is not a directory; give a directory for the figures")
+    out = _out_dir(args.out) or Path(args.solution).resolve().parent
     for path in plot_solution(sol, out):
         print(path)
     return EXIT_OK
@@ -595,7 +599,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         if debug:
             raise
-        _err("interrupted before any iterate was computed; nothing saved")
+        _err("interrupted by Ctrl-C outside a solve; nothing more was saved")
         return EXIT_FAILED
     except Exception as exc:  # noqa: BLE001 - one line for the user; --debug for the traceback
         if debug:

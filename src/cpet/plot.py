@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["plot_solution", "figures", "figure_png", "constraint_values", "FIGURE_NAMES"]
+__all__ = ["plot_solution", "figures", "save_figures", "figure_png", "constraint_values", "FIGURE_NAMES"]
 
 FIGURE_NAMES = ("states", "controls", "constraints", "costates", "outer")
 _PANEL = (4.2, 2.6)  # width, height of one subplot in inches
@@ -49,8 +49,11 @@ def plot_solution(solution, path=None, *, dpi: int = 110):
         (each labelled with its name, ``fig.get_label()``).
     """
     figs = figures(solution)
-    if path is None:
-        return figs
+    return figs if path is None else save_figures(figs, path, dpi=dpi)
+
+
+def save_figures(figs: list[Figure], path, *, dpi: int = 110) -> list[Path]:
+    """Write each figure as ``<path>/<label>.png``; return the paths."""
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise NotADirectoryError(f"plot path {out}: exists and is not a directory; give a directory for the figures.")

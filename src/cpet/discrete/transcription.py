@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..solution import Status
-from ..strategies.base import judge
+from ..strategies.base import judge, worst_constraint
 from .functionals import DiscreteFunctionals
 from .problem import DiscreteProblem
 
@@ -105,6 +105,10 @@ class Transcription:
                                         f"'{res.message}', but every constraint holds at every k (max violation "
                                         f"{ver['max_violation']:.2e}) and the cost changed by {change:.1e} (relative) "
                                         f"from eps = {rows[-2]['eps']:g}")
+        if status in (Status.NLP_FAILED, Status.MAX_ITER) and ver.get("ok", False) and ver["max_violation"] > tol:
+            name, v, k = worst_constraint(ver)
+            return Status.INFEASIBLE, (f"{name} violated by {v:.3g} at k = {k:g} after the last outer step "
+                                       f"(eps = {rows[-1]['eps']:g}; SQP: '{res.message}')")
         return status, message
 
     def __repr__(self) -> str:

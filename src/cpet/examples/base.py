@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
 from ..errors import ProblemError
@@ -34,6 +34,7 @@ class Example:
     nlp: str = "slsqp"
     guess: Any = None
     fast: bool = True
+    presolve_fixed_grid: bool = False   # warm-start time scaling from the equal-interval optimum
     runner: Callable | None = None
     extra: Callable | None = None   # (solution) -> dict of example-specific numbers
     options: dict = field(default_factory=dict)  # factory keyword defaults for the reproduction
@@ -57,14 +58,26 @@ class Example:
         """Solve with the reproduction defaults; return (record, Solution)."""
         if self.runner is not None:
             return self.runner(self, p=p, strategy=strategy, nlp=nlp, **kw)
+        from ..solution import Status
         from ..solve import solve
+        from ..strategies import strategy_from
 
         grid = self.grid or ControlGrid()
         if p is not None:
             grid = ControlGrid(p=p, family=grid.family, time_scaling=grid.time_scaling, scheme=grid.scheme)
         start = time.perf_counter()
-        sol = solve(self.problem(**kw), grid, strategy or self.strategy, nlp or self.nlp, guess=self.guess)
-        extra = self.extra(sol) if self.extra is not None else {}
+        problem, strategy, nlp = self.problem(**kw), strategy or self.strategy, nlp or self.nlp
+        guess, extra = self.guess, {}
+        if self.presolve_fixed_grid and grid.time_scaling:
+            strat = strategy_from(strategy, problem)
+            first = solve(problem, replace(grid, time_scaling=False), strat, nlp, guess=guess)
+            extra["fixed_grid"] = {"value": first.cost, "success": first.success, "max_violation": first.max_violation,
+                                   "seconds": first.timing["build"] + first.timing["solve"], "status": first.status.name}
+            if first.status not in (Status.NUMERICAL, Status.INTERRUPTED):
+                guess, strategy = first, strat.warm()
+        sol = solve(problem, grid, strategy, nlp, guess=guess)
+        if self.extra is not None:
+            extra.update(self.extra(sol))
         return record_from(self, sol, time.perf_counter() - start, extra), sol
 
 

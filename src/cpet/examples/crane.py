@@ -65,5 +65,6 @@ EXAMPLES = (
         reference_source="CasADi + IPOPT Radau, 20 equal intervals (problems.md); continuous 5.150385e-3",
         grid=ControlGrid(p=20),
         strategy="exact-penalty",
+        presolve_fixed_grid=True,
     ),
 )

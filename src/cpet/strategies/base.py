@@ -35,6 +35,15 @@ class Strategy:
         """Run the outer loop; return (z, w, Status, message)."""
         raise NotImplementedError
 
+    def warm(self) -> "Strategy":
+        """The same strategy for a warm start from a good solution (tight starting parameters).
+
+        A continuation that restarts from loose parameters (large ε, small penalty)
+        first pulls a good initial point away from the constraint boundary and
+        can settle in a worse local minimum; observed on Example 5.3 (46.9 instead of 45.7).
+        """
+        return self
+
     def settings(self) -> dict:
         return {k: v for k, v in vars(self).items() if not k.startswith("_")}
 
@@ -146,7 +155,7 @@ class ContinuationStrategy(Strategy):
                 run.best = (res.z, w)
                 if not self.refine(state):
                     break
-            elif not self.margins.raise_for(run, res.z, w, ver) and not self.tighten(state, ver):
+            elif not self._margins.raise_for(run, res.z, w, ver) and not self.tighten(state, ver):
                 break
         if best is not None:
             return best

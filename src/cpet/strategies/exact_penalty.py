@@ -65,11 +65,11 @@ class ExactPenalty(ContinuationStrategy):
     def functionals(self, layout) -> FunctionalSet:
         pb = layout.problem
         fs = FunctionalSet(layout, n_w=1 + len(pb.path), w_names=("delta", *[f"eta[{g.name}]" for g in pb.path]))
-        self.margins = Margins(pb, offset=1)
+        self._margins = Margins(pb, offset=1)
         J = fs.cost()
         eps, delta = fs.e[0], fs.w[0]
         Delta = 0
-        for g, expr in zip(pb.path, self.margins.exprs(fs)):
+        for g, expr in zip(pb.path, self._margins.exprs(fs)):
             shifted = ca.fmax(0, expr - eps ** self.gamma * self.W)
             Delta = Delta + fs.integral(shifted ** 2, f"Delta[{g.name}]", measure="s")
         fs.add_standard_constraints()
@@ -85,12 +85,18 @@ class ExactPenalty(ContinuationStrategy):
         fs.set_objective(J + eps ** (-self.alpha) * (Delta + Delta1) + delta * eps ** self.beta)
         return fs
 
+    def warm(self):
+        """Start at ε(1) = 1e-3, δ(1) = 1e6 (see Strategy.warm)."""
+        kw = self.settings()
+        kw.update(eps0=min(self.eps0, 1e-3), delta0=max(self.delta0, 1e6))
+        return ExactPenalty(**kw)
+
     def start(self, run) -> dict:
         self._eps_slice = run.layout.slices["extra"]
         return {"delta": self.delta0, "eps": self.eps0, "restart_eps": None}
 
     def w(self, state):
-        return np.concatenate([[state["delta"]], self.margins.eta])
+        return np.concatenate([[state["delta"]], self._margins.eta])
 
     def adjust_start(self, state, run, z):
         if state["restart_eps"] is not None:
@@ -101,7 +107,7 @@ class ExactPenalty(ContinuationStrategy):
 
     def row(self, state, res):
         state["eps"] = float(res.z[self._eps_slice][0])
-        return {"delta": state["delta"], "eps": state["eps"], "margin": float(np.max(self.margins.eta, initial=0.0))}
+        return {"delta": state["delta"], "eps": state["eps"], "margin": float(np.max(self._margins.eta, initial=0.0))}
 
     def refine(self, state) -> bool:
         return False          # Step 4: feasible, a local minimizer of P5(p); exit

@@ -43,21 +43,26 @@ class Penalty(ContinuationStrategy):
         pb = layout.problem
         names = ("eps", "gamma", *[f"eta[{g.name}]" for g in pb.path])
         fs, J = base_functionals(layout, n_w=2 + len(pb.path), w_names=names)
-        self.margins = Margins(pb, offset=2)
+        self._margins = Margins(pb, offset=2)
         penalty = 0
-        for g, expr in zip(pb.path, self.margins.exprs(fs)):
+        for g, expr in zip(pb.path, self._margins.exprs(fs)):
             penalty = penalty + fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]", measure="s")
         fs.set_objective(J + fs.w[1] * penalty)
         return fs
+
+    def warm(self):
+        """Start at ε = 1e-3, γ = 1e3 (see Strategy.warm)."""
+        return Penalty(eps0=min(self.eps0, 1e-3), gamma0=max(self.gamma0, 1e3), eps_min=self.eps_min,
+                       gamma_max=self.gamma_max, max_outer=self.max_outer)
 
     def start(self, run) -> dict:
         return {"eps": self.eps0, "gamma": self.gamma0}
 
     def w(self, state):
-        return np.concatenate([[state["eps"], state["gamma"]], self.margins.eta])
+        return np.concatenate([[state["eps"], state["gamma"]], self._margins.eta])
 
     def row(self, state, res):
-        return {"eps": state["eps"], "gamma": state["gamma"], "margin": float(np.max(self.margins.eta, initial=0.0))}
+        return {"eps": state["eps"], "gamma": state["gamma"], "margin": float(np.max(self._margins.eta, initial=0.0))}
 
     def refine(self, state) -> bool:
         if state["eps"] <= self.eps_min:

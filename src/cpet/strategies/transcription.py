@@ -46,20 +46,25 @@ class Transcription(ContinuationStrategy):
         names = ("eps", *[f"gamma[{g.name}]" for g in pb.path], *[f"eta[{g.name}]" for g in pb.path])
         fs, J = base_functionals(layout, n_w=1 + 2 * k, w_names=names)
         fs.set_objective(J)
-        self.margins = Margins(pb, offset=1 + k)
-        for i, (g, expr) in enumerate(zip(pb.path, self.margins.exprs(fs))):
+        self._margins = Margins(pb, offset=1 + k)
+        for i, (g, expr) in enumerate(zip(pb.path, self._margins.exprs(fs))):
             q = fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]", measure="s")
             fs.add(f"transcribed[{g.name}]", q - fs.w[1 + i], -np.inf, 0.0)
         return fs
+
+    def warm(self):
+        """Start at ε = 1e-4 (see Strategy.warm)."""
+        return Transcription(eps0=min(self.eps0, 1e-4), eps_min=self.eps_min, gamma_factor=self.gamma_factor,
+                             gamma_min=self.gamma_min, max_outer=self.max_outer)
 
     def start(self, run) -> dict:
         return {"eps": self.eps0, "gammas": np.full(len(run.problem.path), self.gamma_factor * self.eps0)}
 
     def w(self, state):
-        return np.concatenate([[state["eps"]], state["gammas"], self.margins.eta])
+        return np.concatenate([[state["eps"]], state["gammas"], self._margins.eta])
 
     def row(self, state, res):
-        return {"eps": state["eps"], "gamma": float(np.min(state["gammas"])), "margin": float(np.max(self.margins.eta))}
+        return {"eps": state["eps"], "gamma": float(np.min(state["gammas"])), "margin": float(np.max(self._margins.eta))}
 
     def refine(self, state) -> bool:
         if state["eps"] <= self.eps_min:
@@ -70,6 +75,6 @@ class Transcription(ContinuationStrategy):
 
     def tighten(self, state, ver) -> bool:
         """γ_i ← γ_i/10 for the constraints verify() found violated (all if none is named)."""
-        violated = [i for i, name in enumerate(self.margins.names) if ver["constraints"].get(name, {}).get("max", 0) > 0]
+        violated = [i for i, name in enumerate(self._margins.names) if ver["constraints"].get(name, {}).get("max", 0) > 0]
         state["gammas"][violated if violated else slice(None)] /= 10.0
         return bool(np.min(state["gammas"]) >= self.gamma_min)

@@ -147,3 +147,28 @@ def test_time_scaling_with_equal_durations_equals_no_time_scaling():
     # the time-scaled run has one more functional: the horizon condition Σθ/p − T = 0
     np.testing.assert_allclose(ev_on.values(z_on)[[0]], ev_off.values(sigma)[[0]], rtol=1e-14)
     assert abs(ev_on.values(z_on)[1]) < 1e-14
+
+
+def test_parameter_only_problem_without_controls():
+    """r = 0 (optimal parameter selection, as PID tuning builds): x' = −k x + 1 on [0, 1/2), x(0) = 1.
+
+    Reference: the same cost minimized over k by scipy's bounded scalar search on the
+    closed-form solution (independent of the sweep), tolerance 1e-6 in k.
+    """
+    from scipy.integrate import quad
+    from scipy.optimize import minimize_scalar
+
+    pb = Problem(states=["x"], controls=[], params=["k"], param_bounds=(0, 10), param_guess=[1.0],
+                 dynamics=lambda t, x, u, p: [-p[0] * x[0] + np.where(t < 0.5 - 1e-9, 1.0, 0.0)], x0=[1.0], T=1.0,
+                 running_cost=lambda t, x, u, p: (x[0] - 0.3) ** 2 + 0.01 * p[0] ** 2)
+    sol = cpet.solve(pb, ControlGrid(p=10, time_scaling=False, steps=40))
+    assert sol.success and sol.u.shape == (0, sol.t.size)
+
+    def exact_cost(k):
+        x_half = 1 / k + (1 - 1 / k) * np.exp(-k * 0.5)
+        first = quad(lambda t: (1 / k + (1 - 1 / k) * np.exp(-k * t) - 0.3) ** 2, 0, 0.5)[0]
+        second = quad(lambda t: (x_half * np.exp(-k * (t - 0.5)) - 0.3) ** 2, 0.5, 1.0)[0]
+        return first + second + 0.01 * k ** 2
+
+    best = minimize_scalar(exact_cost, bounds=(0.01, 10), method="bounded", options={"xatol": 1e-10})
+    assert abs(sol.params[0] - best.x) < 1e-6

@@ -1,0 +1,130 @@
+"""Write docs/performance.md from the benchmark JSON files (no number is typed by hand).
+
+    python benchmarks/make_performance_doc.py [--results benchmarks/results] [--out docs/performance.md]
+
+Reads compare.json, gradient_cost.json, scaling.json and, if present,
+discrete_scaling.json (written by benchmarks/discrete_scaling.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def _load(results: str, name: str):
+    path = os.path.join(results, name)
+    if not os.path.exists(path):
+        return None
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def _machine(doc: dict) -> str:
+    m = doc.get("machine", {})
+    cpu = m.get("lscpu", {})
+    load = ", ".join(f"{x:.1f}" for x in m.get("load_average", []))
+    return (f"{cpu.get('Model name', '?')}, {m.get('cpus', '?')} CPUs ({cpu.get('Hypervisor vendor', 'bare metal')}); "
+            f"Python {m.get('python')}, numpy {m.get('numpy')}, scipy {m.get('scipy')}, casadi {m.get('casadi')}; "
+            f"load average at start {load}")
+
+
+def _compare(doc: dict) -> list[str]:
+    out = ["## cpet against CasADi + IPOPT collocation", "",
+           f"`python benchmarks/compare_casadi.py --json benchmarks/results/compare.json` — median of {doc['runs']} cold runs, "
+           "alternating cpet / cpet (time scaling) / CasADi in one process. Machine: " + _machine(doc) + ".", "",
+           "Times: build = structure compilation (cpet: tracing + SX graph + Jacobian; CasADi: NLP expressions + `nlpsol`), "
+           "solve = the NLP solve (cpet: the strategy's outer loop including its own verify() checks). "
+           "The violation column is cpet's `verify()` applied to each returned control (DOP853 rtol 1e-10, 10⁴ points per unit time); "
+           "objective = the value each tool reports for its own control.", "",
+           "| problem | method | p | build s | solve s | total s | objective | verify max viol. | NLP iter. |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["rows"]:
+        if "error" in r:
+            out.append(f"| {r['problem']} | {r['method']} | {r['p']} | – | – | – | not run: {r['error']} | – | – |")
+            continue
+        label = r["method"] + (f" ({r['strategy']}, {r['nlp']})" if r["method"].startswith("cpet") else f" (Radau 3, {r['n_sub']} el./interval)")
+        out.append(f"| {r['problem']} | {label} | {r['p']} | {r['build_seconds']:.3f} | {r['solve_seconds']:.3f} | {r['total_seconds']:.3f} | "
+                   f"{r['objective']:.9g} | {r['max_violation']:.1e} | {r['nit']} |")
+    out.append("")
+    out += _verdict(doc["rows"])
+    return out
+
+
+def _verdict(rows: list[dict]) -> list[str]:
+    """Per problem: like-for-like totals and objectives, as ratios computed from the rows."""
+    lines = ["Like for like (cpet without time scaling vs CasADi, same p):", ""]
+    by = {}
+    for r in rows:
+        if "error" not in r:
+            by.setdefault(r["problem"], {})[r["method"]] = r
+    for prob, d in by.items():
+        if "cpet" in d and "casadi" in d:
+            a, b = d["cpet"], d["casadi"]
+            rel = (a["objective"] - b["objective"]) / abs(b["objective"])
+            lines.append(f"- {prob}: total time cpet/CasADi = {a['total_seconds'] / b['total_seconds']:.2f}; "
+                         f"objective (cpet − CasADi)/|CasADi| = {rel:+.2e}; violations {a['max_violation']:.1e} / {b['max_violation']:.1e}.")
+    return lines + [""]
+
+
+def _gradient(doc: dict) -> list[str]:
+    out = ["## One value-and-gradient call against one forward simulation", "",
+           "`python benchmarks/gradient_cost.py --json benchmarks/results/gradient_cost.json` — minimum over batches. Machine: " + _machine(doc) + ".", "",
+           "| problem | p | steps/interval | RK steps | n_z | functionals | build s | forward µs | forward µs/step | value+gradient µs | value+gradient µs/step | ratio |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["rows"]:
+        cg = " (C)" if r.get("codegen") else ""
+        out.append(f"| {r['problem']}{cg} | {r['p']} | {r['steps_per_interval']} | {r['rk_steps']} | {r['n_z']} | {r['n_functionals']} | {r['build_seconds']:.3f} | "
+                   f"{r['forward_seconds'] * 1e6:.0f} | {r['forward_us_per_step']:.3f} | {r['gradient_seconds'] * 1e6:.0f} | {r['gradient_us_per_step']:.3f} | {r['ratio']:.2f} |")
+    return out + [""]
+
+
+def _scaling(doc: dict) -> list[str]:
+    out = ["## Growth with p and with the number of states", "",
+           "`python benchmarks/scaling.py --json benchmarks/results/scaling.json`. Machine: " + _machine(doc) + ".", ""]
+    for title, rows in (("teo-free, 4 RK4 steps per interval, time scaling off", doc["by_p"]),
+                        ("random stable nonlinear systems, p = 20, 20 RK4 steps per interval", doc["by_states"])):
+        out += [f"### {title}", "",
+                "| states | p | RK steps | n_z | build s | forward µs/step | value+gradient µs/step | ratio | solve (IPOPT) s / iter. | solve (SLSQP) s / iter. |",
+                "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            s = []
+            for k in ("solve_ipopt", "solve_slsqp"):
+                v = r.get(k)
+                s.append(f"{v['seconds']:.2f} / {v['nit']}" if v else "–")
+            out.append(f"| {r['states']} | {r['p']} | {r['rk_steps']} | {r['n_z']} | {r['build_seconds']:.3f} | {r['forward_us_per_step']:.3f} | "
+                       f"{r['gradient_us_per_step']:.3f} | {r['ratio']:.2f} | {s[0]} | {s[1]} |")
+        out.append("")
+    return out
+
+
+def _discrete(doc: dict) -> list[str]:
+    out = ["## Discrete evaluator, growth in M", "", "From `benchmarks/discrete_scaling.py` (another engineer's benchmark), as written:", "", "```json",
+           json.dumps({k: v for k, v in doc.items() if k != "machine"}, indent=1)[:6000], "```", ""]
+    return out
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--results", default=os.path.join(HERE, "results"))
+    ap.add_argument("--out", default=os.path.join(HERE, "..", "docs", "performance.md"))
+    args = ap.parse_args(argv)
+    lines = ["# Performance", "",
+             "Generated by `benchmarks/make_performance_doc.py` from the JSON the benchmarks wrote; "
+             "rerun the commands below and this script to refresh it. Speed is measured here, never asserted in a unit test.", ""]
+    for name, fn in (("compare.json", _compare), ("gradient_cost.json", _gradient), ("scaling.json", _scaling), ("discrete_scaling.json", _discrete)):
+        doc = _load(args.results, name)
+        if doc is not None:
+            lines += fn(doc)
+    notes = _load(args.results, "notes.json")
+    if notes:
+        lines += ["## Notes", ""] + [f"- {n}" for n in notes.get("notes", [])] + [""]
+    with open(args.out, "w") as fh:
+        fh.write("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -45,18 +45,20 @@ Regenerate with:
 """
 
 
-def render(records: list[dict], source: str) -> str:
+def render(records: list[dict], source: str, note: str = "") -> str:
     """The whole page: introduction, table, and where the numbers came from."""
     stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d")
     machine = f"{platform.machine()}, Python {platform.python_version()}, cpet {__version__}"
+    tail = f"\n{note.strip()}\n" if note.strip() else ""
     return (f"{INTRO}\n{reproduction_markdown(records)}\n"
-            f"Generated {stamp} from `{source}` ({len(records)} examples; {machine}).\n")
+            f"Generated {stamp} from `{source}` ({len(records)} examples; {machine}).\n{tail}")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("records", help="JSON file written by cpet reproduce --json")
     parser.add_argument("--out", default="docs/reproduction.md", help="output Markdown file")
+    parser.add_argument("--note", default="", help="a paragraph appended to the page (how the run was made)")
     args = parser.parse_args(argv)
     try:
         records = json.loads(Path(args.records).read_text())
@@ -69,7 +71,7 @@ def main(argv=None) -> int:
         return 2
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(render(records, Path(args.records).name), encoding="utf-8")
+    out.write_text(render(records, Path(args.records).name, args.note), encoding="utf-8")
     print(out)
     return 0
 

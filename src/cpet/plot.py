@@ -141,18 +141,26 @@ def _controls(solution) -> Figure | None:
     return fig
 
 
+def _continuous_problem(solution):
+    """The attached continuous-time Problem, or None (loaded file, or another kind of problem)."""
+    from .problem import Problem
+
+    return solution.problem if isinstance(solution.problem, Problem) else None
+
+
 def _control_bounds(solution):
-    problem = solution.problem
-    return None if problem is None else problem.control_bounds
+    bounds = getattr(solution.problem, "control_bounds", None)
+    return bounds if bounds is not None and len(bounds) == 2 else None
 
 
 def constraint_values(solution) -> dict[str, np.ndarray]:
     """g_i(t, x(t), u(t), p) on ``solution.t`` for every continuous constraint.
 
-    Needs the attached Problem (``solution.problem``); returns ``{}`` without it.
-    Each function is called pointwise on floats, like verify() does.
+    Needs the attached continuous-time Problem (``solution.problem``); returns
+    ``{}`` without it.  Each function is called pointwise on floats, like
+    verify() does.
     """
-    problem = solution.problem
+    problem = _continuous_problem(solution)
     if problem is None:
         return {}
     params = np.asarray(solution.params, dtype=float)
@@ -184,7 +192,7 @@ def _constraints(solution) -> Figure | None:
         ax.axhspan(lo, 0.0, color="C2", alpha=0.12, lw=0, label="feasible g ≤ 0")
         ax.set_ylim(lo, hi)
         ax.set_xlim(float(solution.switching_times[0]), float(solution.switching_times[-1]))
-        ax.set_title(name if name in values else f"{name} (record only: Problem not attached)")
+        ax.set_title(name if name in values else f"{name} (record only: no continuous Problem attached)")
         ax.set_xlabel("t")
         ax.legend(fontsize="small", loc="best")
     return fig

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .plot import figure_png, figures as _figures
+from .problem import Problem
 
 __all__ = ["render_html", "write_report", "reproduction_markdown"]
 
@@ -99,11 +100,14 @@ def _problem_data(sol) -> str:
     g = sol.grid
     rows = [("grid", f"p = {g['p']}, piecewise {g['family']}, "
                      f"{'time scaling' if g['time_scaling'] else 'fixed grid'}, {g['steps']} {g['scheme']} steps per interval")]
-    if pb is None:
+    if not isinstance(pb, Problem):
         rows += [("states", ", ".join(names.get("states", []))), ("controls", ", ".join(names.get("controls", []))),
                  ("parameters", ", ".join(names.get("params", [])) or "—"),
-                 ("continuous constraints", ", ".join(names.get("path", [])) or "—"),
-                 ("note", "loaded from a file: the Problem's functions and bounds are not stored")]
+                 ("constraints", ", ".join(names.get("path", [])) or "—")]
+        if pb is None:
+            rows.append(("note", "loaded from a file: the Problem's functions and bounds are not stored"))
+        else:
+            rows += _plain_fields(pb)
         return _pairs(rows)
     lo, hi = pb.control_bounds
     rows += [
@@ -118,6 +122,22 @@ def _problem_data(sol) -> str:
         ("cost", " + ".join(part for part, fn in (("Φ0(T, x(T), p)", pb.terminal_cost), ("∫ L0 dt", pb.running_cost)) if fn) or "0"),
     ]
     return _pairs(rows)
+
+
+def _plain_fields(problem) -> list[tuple]:
+    """Number, text and short-vector fields of another kind of problem (e.g. a discrete one)."""
+    from dataclasses import fields, is_dataclass
+
+    if not is_dataclass(problem):
+        return [("problem", type(problem).__name__)]
+    rows = [("problem type", type(problem).__name__)]
+    for f in fields(problem):
+        v = getattr(problem, f.name)
+        if isinstance(v, (int, float, str)) and not isinstance(v, bool):
+            rows.append((f.name, v))
+        elif isinstance(v, np.ndarray) and v.dtype.kind in "fi" and v.size <= 12:
+            rows.append((f.name, ", ".join(f"{x:g}" for x in v.ravel())))
+    return rows
 
 
 def _controls(sol) -> str:

@@ -171,3 +171,17 @@ def test_reproduction_doc_script(tmp_path):
     assert text.startswith("# Reproduction") and "| a | 1 | — | 0.99 | 0 | 1.00 | yes |" in text
     (tmp_path / "bad.json").write_text("{}")
     assert main([str(tmp_path / "bad.json"), "--out", str(tmp_path / "x.md")]) == 2
+
+
+def test_report_of_a_runner_example(tmp_path):
+    """Examples solved by their own runner (e.g. discrete-time ones) carry another kind of problem."""
+    from cpet.examples import EXAMPLES, fast_set
+
+    names = [n for n in fast_set() if EXAMPLES[n].runner is not None]
+    if not names:
+        pytest.skip("no fast example with its own runner in the registry")
+    sol = EXAMPLES[names[0]].reproduce()[1]
+    figs = figures(sol)
+    assert [f.get_label() for f in figs][:2] == ["states", "controls"]
+    text = write_report(sol, tmp_path / "r.html", figures=figs).read_text()
+    assert text.count("data:image/png;base64,") == len(figs) and "problem type" in text

@@ -73,7 +73,8 @@ def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: f
         sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
         nfev += sol.nfev
         if not sol.success:
-            return _failed(sol.message, t0, nfev)
+            where = ", ".join(f"{name}={v:.4g}" for name, v in zip(pb.states, sol.y[:n, -1]))
+            return _failed(f"{sol.message} (stopped at t = {sol.t[-1]:.6g} with {where})", t0, nfev)
         y = sol.y[:, -1]
         if pb.path:
             ts = np.linspace(t0, t1, per_interval)

@@ -59,6 +59,22 @@ class NumericalFailure(RuntimeError):
         self.z = np.array(z)
 
 
+def locate_nonfinite(evaluator, z, w) -> str:
+    """Where the forward sweep first turns NaN/inf: the time and the states, for the status message."""
+    try:
+        t, X, _ = evaluator.trajectory(z, w)
+    except Exception as exc:  # noqa: BLE001 - a diagnosis must not raise
+        return f"the sweep could not be re-run ({exc})"
+    bad = np.nonzero(~np.isfinite(X).all(axis=0))[0]
+    if bad.size == 0:
+        return "the states stay finite; a functional (cost or constraint) is NaN/inf"
+    j = int(bad[0])
+    names = [evaluator.problem.states[i] for i in np.nonzero(~np.isfinite(X[:, j]))[0]]
+    last = j - 1 if j > 0 else 0
+    finite = ", ".join(f"{n}={X[evaluator.problem.states.index(n), last]:.4g}" for n in names)
+    return f"states {names} become NaN/inf after t = {t[last]:.6g} (last finite values: {finite})"
+
+
 class BestIterate:
     """Keeps the best iterate seen: feasible with the lowest objective, else least violation."""
 

@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 from scipy.optimize import minimize
 
-from .base import NLP, BestIterate, NLPResult, NumericalFailure
+from .base import NLP, BestIterate, NLPResult, NumericalFailure, locate_nonfinite
 
 __all__ = ["SLSQP"]
 
@@ -85,7 +85,8 @@ class SLSQP:
         except KeyboardInterrupt:
             return self._partial(best, ev, "interrupted", "interrupted by the user (KeyboardInterrupt)", counts)
         except NumericalFailure as exc:
-            return self._partial(best, ev, "numerical", f"NaN or inf in the functionals at an iterate ({exc})", counts)
+            where = locate_nonfinite(ev, exc.z, w)
+            return self._partial(best, ev, "numerical", f"NaN or inf in the functionals at an iterate: {where}", counts)
         z = np.clip(res.x * D, nlp.lbz, nlp.ubz)
         F = ev.values(z, w)
         status = "converged" if res.success else ("max_iter" if res.status == 9 else "failed")

@@ -7,7 +7,6 @@ import time
 from typing import Callable
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from .errors import ProblemError, SolveError
 from .evaluate import Evaluator
@@ -110,8 +109,7 @@ def solve(
     run = Run(problem, layout, evaluator, backend_, z0, lbz, ubz, tol, verify_points, callback)
     t1 = time.perf_counter()
     try:
-        with threadpool_limits(limits=1, user_api="blas"):  # tiny dense QPs: threads only add overhead
-            z, w, status, message = strat.run(run)
+        z, w, status, message = strat.run(run)
     except KeyboardInterrupt:
         z, w = run.best if run.best is not None else (z0, np.zeros(fs.n_w))
         status, message = Status.INTERRUPTED, "interrupted by the user; the last verified iterate is kept"

@@ -6,6 +6,7 @@ import warnings
 
 import numpy as np
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from .base import NLP, BestIterate, NLPResult, NumericalFailure, locate_nonfinite
 
@@ -70,7 +71,9 @@ class SLSQP:
         lbs, ubs = nlp.lbz / D, nlp.ubz / D
         bounds = list(zip(np.where(np.isfinite(lbs), lbs, None), np.where(np.isfinite(ubs), ubs, None)))
         try:
-            with warnings.catch_warnings():
+            # SLSQP's QPs are small and dense: BLAS threads only add overhead (8x CPU measured
+            # on a loaded 2-core machine) and make results depend on the thread count.
+            with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):
                 warnings.simplefilter("ignore", RuntimeWarning)
                 res = minimize(
                     lambda c: G(c)[0][0] * scale,

@@ -99,10 +99,21 @@ def run_starts(example, mm, grid, starts, nlp, delta2, c0, t_wall):
     else:
         b, e = best
     good_e = [r["epigraph"] for r in runs if r["epigraph_status"] == "SUCCESS"]
+    w = warm_epigraph(mm, grid, b, nlp)
     extra = {"starts": runs, "epigraph_same_start": e.cost, "epigraph_best": max(good_e, default=None),
-             "agreement_rel": abs(b.cost - e.cost) / max(abs(b.cost), 1e-12),
+             "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name,
+             "agreement_rel_best": abs(b.cost - max(good_e, default=np.nan)) / max(abs(b.cost), 1e-12),
+             "agreement_rel_warm": abs(b.cost - w.cost) / max(abs(b.cost), 1e-12),
              "min_clearance": b.extra["maxmin"]["min_clearance"], "T": float(b.switching_times[-1])}
     return record_from(example, b, time.perf_counter() - t_wall, extra, value=b.cost), b
+
+
+def warm_epigraph(mm, grid, b, nlp="slsqp"):
+    """The epigraph form started at the bisection's control and δ (ExactPenalty.warm()): a local check."""
+    from ..strategies import ExactPenalty
+
+    n_core = grid.layout(mm.auxiliary()).n_core
+    return epigraph(mm, grid, ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost)
 
 
 def runner(example, p=None, strategy=None, nlp=None, *, delta2=0.2, c0=0.2, **kw):

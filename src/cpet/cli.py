@@ -8,7 +8,6 @@ bad input, with one line on stderr (``--debug`` shows the traceback).
 pair ``(Problem, ControlGrid)``; ``--p`` overrides the grid's number of
 intervals.  Example file::
 
-    import numpy as np
     from cpet import Problem
 
     def problem():
@@ -34,8 +33,6 @@ import logging
 import math
 import re
 import sys
-import time
-from dataclasses import replace
 from pathlib import Path
 
 from .errors import ProblemError, SolutionFileError
@@ -241,6 +238,7 @@ def _write_text(path: str, text: str, what: str) -> Path:
 
 # -- cpet list ---------------------------------------------------------------------------------------
 def cmd_list(args) -> int:
+    """``cpet list``: one line per example (name, fast/slow, published value, summary, source)."""
     from .examples import EXAMPLES
 
     width = max((len(n) for n in EXAMPLES), default=8)
@@ -315,6 +313,7 @@ def _reproduce_one(ex, args, progress):
 
 
 def cmd_reproduce(args) -> int:
+    """``cpet reproduce``: solve examples, print the table, write records and outputs."""
     from .examples import get
     from .solution import Status
 
@@ -442,6 +441,7 @@ def _grid_for(grid, p):
 
 
 def cmd_solve(args) -> int:
+    """``cpet solve``: solve the user's problem from a Python file."""
     from .solution import Status
     from .solve import solve
     from .strategies import strategy_from
@@ -476,6 +476,7 @@ def _load(path: str):
 
 
 def cmd_show(args) -> int:
+    """``cpet show``: summary and verification table of a saved solution."""
     from rich.table import Table
 
     sol = _load(args.solution)
@@ -497,6 +498,7 @@ def cmd_show(args) -> int:
 
 
 def cmd_plot(args) -> int:
+    """``cpet plot``: the figures of a saved solution as PNG files."""
     sol = _load(args.solution)
     from .plot import plot_solution  # matplotlib only once the file is known to be good
 
@@ -508,6 +510,7 @@ def cmd_plot(args) -> int:
 
 # -- cpet sweep -------------------------------------------------------------------------------------------------
 def cmd_sweep(args) -> int:
+    """``cpet sweep``: parse the parameter grid and hand it to ``cpet.sweep.run_cli``."""
     from .examples import get
 
     get(args.example)

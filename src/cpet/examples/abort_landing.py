@@ -1,0 +1,169 @@
+"""Abort landing of a Boeing 727 in a windshear downburst, thesis Ch. 3.5 (maxmin).
+
+States x (ft), h (ft), V (ft/s), γ (rad); (3.69) with thrust (3.70)-(3.71), windshear
+(3.72), data Table 3.1 (problems.md).  Maximize min_{0≤t≤40} h(t) (3.76)-(3.78)
+subject to γ(tf) = 7.431 deg.
+
+Two control models (problems.md **(choice)**):
+
+* ``abort-landing`` — the thesis: α the piecewise-constant control, α ≤ αmax = 17.2 deg.
+  **Choice**: a lower bound α ≥ −10 deg keeps the NLP box finite (it is not active).
+  α(0) = α0 is then not imposed (a piecewise-constant control jumps at t = 0).
+* ``abort-landing-rate`` — the benchmark literature (Miele et al. 1987; Bulirsch, Montrone
+  & Pesch 1991): α a state, α(0) = α0, driven by the control α̇, |α̇| ≤ 3 deg/s, and the
+  hard path constraint α(t) ≤ αmax.
+
+Thesis: 492 ft.  Independent collocation (problems.md): α model 491.13 / 491.92 ft,
+α̇ model 492.93 / 491.63 ft (N = 200 / 400).
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+
+import numpy as np
+
+from ..errors import ProblemError
+from ..grid import ControlGrid
+from ..maxmin import Clearance, MaxMin, ViolationAvoidance, bisection, epigraph
+from ..problem import PathConstraint, Problem
+from .base import Example, record_from
+
+DEG = np.pi / 180.0
+RHO, S, G, WEIGHT = 0.2203e-2, 0.1560e4, 32.171, 150000.0
+MASS = WEIGHT / G
+THRUST_INCL = 2.0 * DEG
+A0, A1, A2 = 0.4456e5, -0.2398e2, 0.1442e-1
+BETA0, BETA0_DOT = 0.3825, 0.2
+T0 = (1.0 - BETA0) / BETA0_DOT
+B0, B1, B2 = 0.1551, 0.12369, 2.4203
+C0, C1, C2 = 0.7125, 6.0877, -9.0277
+ALPHA_STAR, ALPHA_MAX = 12.0 * DEG, 17.2 * DEG
+TF, H_STAR = 40.0, 1000.0
+WA, WB = 6e-8, -4e-11
+WC = -np.log(25.0 / 30.6) * 1e-12
+WD, WE = -8.02881e-8, 6.28083e-11
+X0, V0, GAMMA0, ALPHA0, GAMMA_F = 0.0, 239.7, -2.249 * DEG, 7.353 * DEG, 7.431 * DEG
+
+
+def wind_A(x):
+    """A(x) of (3.72c) and dA/dx."""
+    r = 4600.0 - x
+    A = np.where(x <= 500, -50 + WA * x**3 + WB * x**4,
+                 np.where(x <= 4100, (x - 2300) / 40, np.where(x <= 4600, 50 - WA * r**3 - WB * r**4, 50.0)))
+    dA = np.where(x <= 500, 3 * WA * x**2 + 4 * WB * x**3,
+                  np.where(x <= 4100, 1 / 40, np.where(x <= 4600, 3 * WA * r**2 + 4 * WB * r**3, 0.0)))
+    return A, dA
+
+
+def wind_B(x):
+    """B(x) of (3.72d) and dB/dx."""
+    r, q = 4600.0 - x, x - 2300.0
+    bell = -51 * np.exp(-WC * q**4)
+    B = np.where(x <= 500, WD * x**3 + WE * x**4,
+                 np.where(x <= 4100, bell, np.where(x <= 4600, WD * r**3 - WE * r**4, 0.0)))
+    dB = np.where(x <= 500, 3 * WD * x**2 + 4 * WE * x**3,
+                  np.where(x <= 4100, -4 * WC * q**3 * bell, np.where(x <= 4600, -3 * WD * r**2 + 4 * WE * r**3, 0.0)))
+    return B, dB
+
+
+def flight(t, x, h, V, gam, alpha, k):
+    """(ẋ, ḣ, V̇, γ̇) of (3.69) at angle of attack α (rad)."""
+    beta = np.where(t <= T0, BETA0 + BETA0_DOT * t, 1.0)
+    thrust = beta * (A0 + A1 * V + A2 * V**2)
+    CD = B0 + B1 * alpha + B2 * alpha**2
+    CL = np.where(alpha <= ALPHA_STAR, C0 + C1 * alpha, C0 + C1 * alpha + C2 * (alpha - ALPHA_STAR) ** 2)
+    q = 0.5 * RHO * S * V**2
+    A, dA = wind_A(x)
+    B, dB = wind_B(x)
+    Wx, Wh = k * A, k * h / H_STAR * B
+    xdot = V * np.cos(gam) + Wx
+    hdot = V * np.sin(gam) + Wh
+    Wx_dot = k * dA * xdot
+    Wh_dot = k * (h / H_STAR * dB * xdot + B / H_STAR * hdot)
+    Vdot = (thrust / MASS * np.cos(alpha + THRUST_INCL) - q * CD / MASS - G * np.sin(gam)
+            - (Wx_dot * np.cos(gam) + Wh_dot * np.sin(gam)))
+    gdot = (thrust / (MASS * V) * np.sin(alpha + THRUST_INCL) + q * CL / (MASS * V) - G / V * np.cos(gam)
+            + (Wx_dot * np.sin(gam) - Wh_dot * np.cos(gam)) / V)
+    return [xdot, hdot, Vdot, gdot]
+
+
+def _check(k, h0):
+    if not (np.isfinite(k) and k >= 0):
+        raise ProblemError(f"k: got {k}; the windshear intensity must be a finite number ≥ 0 (thesis: 1).")
+    if not (np.isfinite(h0) and 0 < h0 <= 1000):
+        raise ProblemError(f"h0: got {h0}; the initial altitude must lie in (0, 1000] ft (the wind model holds for h ≤ 1000 ft).")
+
+
+def abort_landing(*, k: float = 1.0, h0: float = 600.0) -> MaxMin:
+    """The thesis model: α the piecewise-constant control, α ≤ 17.2 deg; maximize min h."""
+    _check(k, h0)
+    pb = Problem(
+        states=["x", "h", "V", "gamma"], controls=["alpha"],
+        dynamics=lambda t, x, u, p: flight(t, x[0], x[1], x[2], x[3], u[0], k),
+        x0=[X0, h0, V0, GAMMA0], T=TF, control_bounds=(-10 * DEG, ALPHA_MAX),
+        terminal={"gamma": GAMMA_F}, name="abort-landing",
+    )
+    return MaxMin(pb, [Clearance("altitude", lambda t, x, u, p: x[1])], delta_bounds=(0.0, 1000.0))
+
+
+def abort_landing_rate(*, k: float = 1.0, h0: float = 600.0, rate: float = 3.0) -> MaxMin:
+    """The benchmark model: α a state (α(0) = α0), control α̇ with |α̇| ≤ rate deg/s, α ≤ αmax."""
+    _check(k, h0)
+    if not rate > 0:
+        raise ProblemError(f"rate: got {rate}; the bound on |α̇| (deg/s) must be > 0.")
+    pb = Problem(
+        states=["x", "h", "V", "gamma", "alpha"], controls=["alpha_rate"],
+        dynamics=lambda t, x, u, p: [*flight(t, x[0], x[1], x[2], x[3], x[4], k), u[0]],
+        x0=[X0, h0, V0, GAMMA0, ALPHA0], T=TF, control_bounds=(-rate * DEG, rate * DEG),
+        terminal={"gamma": GAMMA_F}, path=[PathConstraint("alpha_max", lambda t, x, u, p: x[4] - ALPHA_MAX)],
+        name="abort-landing-rate",
+    )
+    return MaxMin(pb, [Clearance("altitude", lambda t, x, u, p: x[1])], delta_bounds=(0.0, 1000.0))
+
+
+def starts(rate: bool):
+    """Several starting controls (problems.md: use several starting guesses)."""
+    if rate:
+        return [("alpha_rate=0", 0.0), ("alpha_rate=+1deg/s", 1.0 * DEG), ("ramp", lambda t: 2 * DEG if t < 4 else 0.0)]
+    return [("alpha=alpha0", ALPHA0), ("alpha=12deg", 12 * DEG), ("alpha=15deg", 15 * DEG)]
+
+
+def runner(example, p=None, strategy=None, nlp=None, **kw):
+    """Several starts of the bisection; the epigraph form from the best start and warm from it."""
+    t_wall = time.perf_counter()
+    mm = example.problem(**kw)
+    grid = ControlGrid(p=p or example.grid.p)
+    nlp = nlp or "slsqp"
+    best, runs = None, []
+    for label, g in starts(example.name.endswith("rate")):
+        t0 = time.process_time()
+        b = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0), nlp, guess=g)
+        runs.append({"guess": label, "bisection": b.cost, "status": b.status.name, "max_violation": b.max_violation,
+                     "steps": len(b.outer), "cpu": time.process_time() - t0})
+        if b.success and (best is None or b.cost > best[1].cost):
+            best = (g, b)
+    g, b = best if best is not None else (starts(False)[0][1], b)
+    t0 = time.process_time()
+    e = epigraph(mm, grid, None, nlp, guess=g)
+    t1 = time.process_time()
+    from ..strategies import ExactPenalty
+    n_core = grid.layout(mm.auxiliary()).n_core
+    w = epigraph(mm, grid, ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost)
+    extra = {"starts": runs, "min_altitude_ft": b.cost, "epigraph_same_start": e.cost, "epigraph_status": e.status.name,
+             "epigraph_cpu": t1 - t0, "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name,
+             "agreement_rel_same_start": abs(b.cost - e.cost) / b.cost, "agreement_rel_warm": abs(b.cost - w.cost) / b.cost,
+             "t_min": b.extra["maxmin"]["min_clearance"]["altitude"]["t"]}
+    return record_from(example, b, time.perf_counter() - t_wall, extra, value=b.cost), b
+
+
+_COMMON = dict(sense="max", thesis_value=492.0, runner=runner, fast=False, grid=ControlGrid(p=20))
+EXAMPLES = (
+    Example(name="abort-landing", summary="Boeing 727 abort landing in a downburst, α control: maximize min altitude (ft)",
+            source="thesis Ch. 3.5, Table 3.1; min altitude 492 ft", factory=abort_landing, reference_value=491.92,
+            reference_source="Hermite–Simpson collocation N = 400, α model (problems.md)", **_COMMON),
+    Example(name="abort-landing-rate", summary="Boeing 727 abort landing, α a state, |α̇| ≤ 3 deg/s: maximize min altitude (ft)",
+            source="Bulirsch, Montrone & Pesch 1991 model, Table 3.1 data", factory=abort_landing_rate, reference_value=491.63,
+            reference_source="Hermite–Simpson collocation N = 400, α̇ model (problems.md)", **_COMMON),
+)

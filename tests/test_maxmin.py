@@ -1,0 +1,84 @@
+"""Maxmin (thesis Ch. 3): Algorithm 3.1 against an analytic answer, against the epigraph form,
+the robot obstacle examples, input errors.  Full reproductions are marked slow."""
+
+import numpy as np
+import pytest
+
+from cpet import ControlGrid, Problem, ProblemError
+from cpet.maxmin import Clearance, MaxMin, ViolationAvoidance, bisection, epigraph
+
+
+def tube():
+    """x' = u, |u| ≤ 1, x(0) = 0, x(2) = 1, clearances x − a(t) and b(t) − x of the tube
+    a = t/2 − w(t), b = t/2 + w(t), w(t) = 1 − t/4.  The centre x = t/2 is reachable (u = 1/2),
+    so the maxmin is the smallest half-width, δ* = w(2) = 0.5 (analytic)."""
+    pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=2.0,
+                 control_bounds=(-1.0, 1.0), terminal={"x": 1.0}, name="tube")
+    w = lambda t: 1.0 - 0.25 * t  # noqa: E731
+    return MaxMin(pb, [Clearance("lower", lambda t, x, u, p: x[0] - (0.5 * t - w(t))),
+                       Clearance("upper", lambda t, x, u, p: (0.5 * t + w(t)) - x[0])], delta_bounds=(-5, 5))
+
+
+def test_bisection_tube_analytic():
+    sol = bisection(tube(), ControlGrid(p=4), ViolationAvoidance(delta1=0.0, delta2=0.2, c0=0.2, rtol=1e-5), guess=0.0)
+    assert sol.success, sol.message
+    assert sol.cost == pytest.approx(0.5, rel=1e-4)            # analytic δ* = 0.5, bisection rtol 1e-5
+    assert sol.max_violation <= 1e-6                             # clearances ≥ δ − 1e-6, x(2) = 1
+    rows = sol.outer
+    assert all({"delta", "psi", "cost", "nit"} <= set(r) for r in rows)
+    assert rows[0]["psi"] == 0.0 and any(r["psi"] > 0 for r in rows)
+
+
+def test_epigraph_agrees_with_bisection_on_tube():
+    mm = tube()
+    b = bisection(mm, ControlGrid(p=4), ViolationAvoidance(delta1=0.0, delta2=0.2, c0=0.2, rtol=1e-5), guess=0.0)
+    e = epigraph(mm, ControlGrid(p=4), guess=0.0)
+    assert e.success, e.message
+    assert e.max_violation <= 1e-6
+    assert e.cost == pytest.approx(b.cost, rel=1e-3)             # the issue's agreement tolerance
+
+
+def test_psi_is_counted_against_reported_delta():
+    sol = bisection(tube(), ControlGrid(p=4), ViolationAvoidance(delta1=0.0, delta2=0.2, c0=0.2, rtol=1e-5), guess=0.0)
+    rep = sol.extra["maxmin"]
+    assert min(m["min"] for m in rep["min_clearance"].values()) >= sol.cost - 1e-6
+    assert sol.verification["max_violation"] == pytest.approx(max(rep["hard_violation"], rep["clearance_violation"]))
+
+
+def test_robot_one_obstacle_small_p():
+    """p = 10 from ω = 0.5: δ ≥ 0.49539 (thesis) — measured 0.55688; clearance, budget, target verified."""
+    from cpet.examples.robot_obstacles import robot_obstacles
+
+    mm = robot_obstacles(n_obstacles=1)
+    sol = bisection(mm, ControlGrid(p=10), ViolationAvoidance(delta1=0.0, delta2=0.3, c0=0.2), guess=0.5)
+    assert sol.success, sol.message
+    assert sol.cost >= 0.49539
+    assert sol.max_violation <= 1e-6
+    assert sol.switching_times[-1] <= 1.05 * 4.73906 + 1e-6     # T ≤ 1.05 T*, T* analytic (problems.md)
+
+
+def test_errors():
+    pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0,
+                 terminal_cost=lambda T, x, p: x[0])
+    with pytest.raises(ProblemError, match="has a cost"):
+        MaxMin(pb, [Clearance("c", lambda t, x, u, p: x[0])])
+    with pytest.raises(ProblemError, match="clearances"):
+        MaxMin(pb.with_(terminal_cost=None), [])
+    with pytest.raises(ProblemError, match="delta2"):
+        ViolationAvoidance(delta1=1.0, delta2=0.5)
+    from cpet.examples.abort_landing import abort_landing
+
+    with pytest.raises(ProblemError, match="h0"):
+        abort_landing(h0=-5.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, floor", [("robot-one-obstacle", 0.49539), ("robot-two-obstacles", 0.0996),
+                                         ("abort-landing", 492.0 * (1 - 2e-3))])
+def test_reproductions(name, floor):
+    """Thesis values (problems.md): 0.49539, 0.0996, 492 ft (rounded in the thesis; 0.2 % allowed)."""
+    from cpet.examples import get
+
+    rec, sol = get(name).reproduce()
+    assert rec["value"] >= floor
+    assert rec["max_violation"] <= 1e-6

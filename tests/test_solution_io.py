@@ -118,8 +118,6 @@ def test_empty_file(tmp_path):
         Solution.load(_write(tmp_path, ""))
 
 
-@pytest.mark.xfail(strict=True, raises=UnicodeDecodeError,
-                   reason="core: Solution.load decodes the file outside its UnicodeDecodeError handler")
 def test_binary_garbage_file(tmp_path):
     path = tmp_path / "bin.json"
     path.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")

@@ -144,12 +144,12 @@ class Solution:
     @classmethod
     def load(cls, path) -> "Solution":
         try:
-            text = Path(path).read_text()
+            raw = Path(path).read_bytes()
         except OSError as exc:
             raise SolutionFileError(f"{path}: cannot read ({exc.strerror}).") from exc
         try:
-            data = json.loads(text)
-        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+            data = json.loads(raw.decode("utf-8"))
+        except (ValueError, RecursionError) as exc:   # JSONDecodeError, UnicodeDecodeError, int digit limit
             raise SolutionFileError(f"{path}: not valid JSON, the file is damaged or truncated ({exc}).") from exc
         return cls.from_dict(data, source=str(path))
 
@@ -175,7 +175,7 @@ class Solution:
             kwargs["status"] = Status[data["status"]]
             sol = cls(**kwargs)
             sol._check_shapes()
-        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError, RecursionError) as exc:
             raise SolutionFileError(f"{source}: field {exc} is missing or malformed; the file is damaged.") from exc
         return sol
 

@@ -66,5 +66,6 @@ EXAMPLES = (
         grid=ControlGrid(p=20),
         strategy="exact-penalty",
         presolve_fixed_grid=True,
+        fast=False,  # about a minute of CPU: not in the default `cpet reproduce` set
     ),
 )

@@ -15,7 +15,25 @@ from ..errors import ProblemError
 from ..functionals import FunctionalSet
 from ..solution import Status
 
-__all__ = ["Strategy", "Direct", "strategy_from", "judge", "worst_constraint"]
+__all__ = ["Strategy", "Direct", "strategy_from", "judge", "worst_constraint", "number", "budget"]
+
+
+def number(owner: str, name: str, value, ok=lambda v: v > 0, rule: str = "give a finite number > 0") -> float:
+    """A strategy parameter as a float, or a ProblemError naming ``owner.name`` and the rule."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not (np.isfinite(v) and ok(v)):
+        raise ProblemError(f"{owner}.{name}: got {value!r}; {rule}.")
+    return v
+
+
+def budget(owner: str, value) -> int:
+    """The outer-step budget max_outer: an integer ≥ 1."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ProblemError(f"{owner}.max_outer: got {value!r}; give an integer ≥ 1 (the outer-step budget).")
+    return int(value)
 
 
 class Strategy:

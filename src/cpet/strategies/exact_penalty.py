@@ -27,7 +27,8 @@ import casadi as ca
 import numpy as np
 
 from ..functionals import FunctionalSet
-from .base import ContinuationStrategy, Margins
+from ..errors import ProblemError
+from .base import ContinuationStrategy, Margins, budget, number
 
 __all__ = ["ExactPenalty"]
 
@@ -49,15 +50,21 @@ class ExactPenalty(ContinuationStrategy):
 
     def __init__(self, delta0=10.0, eps0=0.1, eps_star=1e-9, alpha=2.0, beta=3.0, gamma=3.0, W=0.3,
                  delta_max=1e8, max_outer=16, terminal="penalty"):
+        own, any_ = "ExactPenalty", (lambda v: True)
+        alpha, beta, gamma = (number(own, k, v, any_, "give a finite number")
+                              for k, v in (("alpha", alpha), ("beta", beta), ("gamma", gamma)))
         if not (gamma > alpha and 2 * gamma - alpha - 1 > 0 and beta > 2):
-            raise ValueError(f"ExactPenalty: need γ > α, 2γ − α − 1 > 0 and β > 2 (Theorem 5.3); got α={alpha}, β={beta}, γ={gamma}.")
-        if not 0 < W < 1:
-            raise ValueError(f"ExactPenalty.W: got {W}; W must lie in (0, 1).")
+            raise ProblemError(f"ExactPenalty: need γ > α, 2γ − α − 1 > 0 and β > 2 (Theorem 5.3); got α={alpha}, β={beta}, "
+                               f"γ={gamma}; raise gamma above alpha (default α = 2, β = 3, γ = 3).")
+        W = number(own, "W", W, lambda v: 0 < v < 1, "W must lie in (0, 1), e.g. 0.3")
         if terminal not in ("penalty", "constraint"):
-            raise ValueError(f"ExactPenalty.terminal: got {terminal!r}; use 'penalty' or 'constraint'.")
-        self.delta0, self.eps0, self.eps_star = float(delta0), float(eps0), float(eps_star)
-        self.alpha, self.beta, self.gamma, self.W = float(alpha), float(beta), float(gamma), float(W)
-        self.delta_max, self.max_outer, self.terminal = float(delta_max), int(max_outer), terminal
+            raise ProblemError(f"ExactPenalty.terminal: got {terminal!r}; use 'penalty' or 'constraint'.")
+        self.delta0 = number(own, "delta0", delta0, rule="give the first penalty weight δ(1) > 0, e.g. 10")
+        self.eps0 = number(own, "eps0", eps0, lambda v: 0 < v <= 1, "give the first ε(1) in (0, 1], e.g. 0.1")
+        self.eps_star = number(own, "eps_star", eps_star, lambda v: 0 < v < 1, "give ε's lower bound ε* in (0, 1), e.g. 1e-9")
+        self.alpha, self.beta, self.gamma, self.W = alpha, beta, gamma, W
+        self.delta_max = number(own, "delta_max", delta_max, rule="give a number > 0, e.g. 1e8")
+        self.max_outer, self.terminal = budget(own, max_outer), terminal
 
     def extra_bounds(self):
         return np.array([self.eps_star]), np.array([1.0]), np.array([self.eps0])

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContinuationStrategy, Margins, base_functionals
+from .base import ContinuationStrategy, Margins, base_functionals, budget, number
 from .smoothing import smoothed
 
 __all__ = ["Penalty"]
@@ -36,8 +36,11 @@ class Penalty(ContinuationStrategy):
     name = "penalty"
 
     def __init__(self, eps0=1e-1, gamma0=10.0, eps_min=1e-5, gamma_max=1e12, max_outer=30):
-        self.eps0, self.gamma0, self.eps_min = float(eps0), float(gamma0), float(eps_min)
-        self.gamma_max, self.max_outer = float(gamma_max), int(max_outer)
+        self.eps0 = number("Penalty", "eps0", eps0, rule="give the first smoothing ε > 0, e.g. 0.1")
+        self.gamma0 = number("Penalty", "gamma0", gamma0, rule="give the first penalty weight γ > 0, e.g. 10")
+        self.eps_min = number("Penalty", "eps_min", eps_min, rule="give the last ε > 0, e.g. 1e-5")
+        self.gamma_max = number("Penalty", "gamma_max", gamma_max, rule="give the largest γ > 0, e.g. 1e12")
+        self.max_outer = budget("Penalty", max_outer)
 
     def functionals(self, layout):
         pb = layout.problem

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContinuationStrategy, Margins, base_functionals
+from .base import ContinuationStrategy, Margins, base_functionals, budget, number
 from .smoothing import smoothed
 
 __all__ = ["Transcription"]
@@ -37,8 +37,11 @@ class Transcription(ContinuationStrategy):
     name = "transcription"
 
     def __init__(self, eps0=1e-2, eps_min=1e-5, gamma_factor=0.25, gamma_min=1e-14, max_outer=30):
-        self.eps0, self.eps_min, self.gamma_factor = float(eps0), float(eps_min), float(gamma_factor)
-        self.gamma_min, self.max_outer = float(gamma_min), int(max_outer)
+        self.eps0 = number("Transcription", "eps0", eps0, rule="give the first smoothing ε > 0, e.g. 1e-2")
+        self.eps_min = number("Transcription", "eps_min", eps_min, rule="give the last ε > 0, e.g. 1e-5")
+        self.gamma_factor = number("Transcription", "gamma_factor", gamma_factor, rule="give γ/ε > 0, e.g. 0.25 as in (2.9)")
+        self.gamma_min = number("Transcription", "gamma_min", gamma_min, lambda v: v >= 0, "give a number ≥ 0, e.g. 1e-14")
+        self.max_outer = budget("Transcription", max_outer)
 
     def functionals(self, layout):
         pb = layout.problem

@@ -152,3 +152,30 @@ def test_unknown_state_in_x0_perturbation_is_recorded(crane):
     mc = fb.monte_carlo(sol, ctl, pert, 1, seed=1, points_per_unit=200)
     assert "perturbations.x0: 'x9' is not a state" in mc.runs[0]["error"]
     assert mc.table()["failed"] == 1
+
+
+@pytest.mark.slow
+def test_crane_study_closed_loop_beats_open_loop_over_100_runs(crane):
+    """The issue's study at test scale: 100 runs, crane a4, a6 ± 5 % (p = 10 optimum)."""
+    sol, ctl = crane
+    pert = fb.Perturbations(ex.get("crane"), params={"a4": 0.05, "a6": 0.05})
+    table = fb.monte_carlo(sol, ctl, pert, 100, seed=5).table()
+    assert table["failed"] == 0
+    for metric in ("terminal_error", "max_violation"):
+        for stat in ("median", "worst"):
+            assert table["closed"][metric][stat] < table["open"][metric][stat]
+
+
+@pytest.mark.slow
+def test_monte_carlo_on_dask_matches_the_plain_loop(crane):
+    pytest.importorskip("distributed")
+    from cpet.sweep import connect
+
+    sol, ctl = crane
+    pert = fb.Perturbations(ex.get("crane"), params={"a4": 0.05, "a6": 0.05})
+    plain = fb.monte_carlo(sol, ctl, pert, 3, seed=3, points_per_unit=500)
+    with connect(workers=1) as client:
+        dask = fb.monte_carlo(sol, ctl, pert, 3, seed=3, points_per_unit=500, client=client)
+    for a, b in zip(plain.runs, dask.runs):
+        assert a["params"] == b["params"] and b["error"] is None
+        assert a["closed"]["terminal_error"] == pytest.approx(b["closed"]["terminal_error"], rel=1e-12)

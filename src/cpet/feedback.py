@@ -399,16 +399,22 @@ class Perturbations:
         keyword's default (an Example's ``options`` first).
     x0 : {state name: absolute half-width}
         ``{"x2": 0.2}`` draws x2(0) uniformly in x2(0) ± 0.2.
+    plant : callable, optional
+        Turns what the factory returns into the Problem that is simulated and judged (for a
+        factory that returns a MaxMin, e.g. ``lambda mm: mm.auxiliary()``); default: identity.
     """
 
     factory: Any
     params: Mapping[str, float] = field(default_factory=dict)
     x0: Mapping[str, float] = field(default_factory=dict)
+    plant: Callable | None = None
 
     def __post_init__(self):
         build = getattr(self.factory, "factory", self.factory)
         if not callable(build):
             raise ValueError("perturbations.factory: give an Example or a function returning a Problem.")
+        if self.plant is not None and not callable(self.plant):
+            raise ValueError("perturbations.plant: give a function (factory result) -> Problem, or None.")
         defaults = {k: v.default for k, v in inspect.signature(build).parameters.items()}
         defaults.update(getattr(self.factory, "options", {}) or {})
         for key, width in self.params.items():
@@ -427,7 +433,8 @@ class Perturbations:
 
     def build(self, **kw):
         """The plant for keyword values ``kw`` (an Example validates its keywords)."""
-        return self.factory.problem(**kw) if hasattr(self.factory, "problem") else self.factory(**kw)
+        built = self.factory.problem(**kw) if hasattr(self.factory, "problem") else self.factory(**kw)
+        return built if self.plant is None else self.plant(built)
 
     def draw(self, n: int, seed) -> list[dict]:
         """n draws {"params": {kw: value}, "dx0": {state: offset}}, reproducible from ``seed``."""

@@ -1,0 +1,232 @@
+"""Neighbouring-feedback study (issue 11): open vs closed loop under perturbations.
+
+For each problem: solve (or load the cached Solution), build the TVLQR around it, check that
+the closed loop with zero perturbation reproduces the optimal trajectory, then run the Monte
+Carlo (≥ 100 runs) of ``cpet.feedback.monte_carlo`` under model and initial-state
+perturbations, and write ``docs/feedback.json``, ``docs/feedback.md`` and the figures.
+
+    python scripts/feedback_study.py                       # crane and abort-landing, n = 100
+    python scripts/feedback_study.py --problems crane --n 20
+    python scripts/feedback_study.py --workers 2           # on a local Dask cluster
+
+CPU seconds are measured with time.process_time (the machine is shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+import cpet.examples as ex
+from cpet import feedback as fb
+from cpet.plot import save_figures
+from cpet.plot_feedback import constraints_figure, distribution_figure, trajectories_figure
+from cpet.problem import PathConstraint
+from cpet.solution import Solution
+
+ROOT = Path(__file__).resolve().parents[1]
+DEG = math.pi / 180
+
+
+def crane_spec():
+    example = ex.get("crane")
+    return {
+        "example": example, "p": 20, "plant": None, "problem": lambda sol: example.problem(),
+        "weights": dict(Q=1.0, R=1.0, Qf=100.0),
+        "weights_text": "Q = I₆, R = I₂, Qf = 100 I₆",
+        "scenarios": {
+            "model ±5 %": dict(params={"a4": 0.05, "a6": 0.05}),
+            "model ±5 % and x(0)": dict(params={"a4": 0.05, "a6": 0.05}, x0={"x1": 0.1, "x2": 0.1}),
+        },
+        "x0_text": "x1(0), x2(0) ± 0.1",
+    }
+
+
+def abort_spec():
+    example = ex.get("abort-landing")
+
+    def floor(delta):
+        """The plant judged: the base model with h(t) ≥ δ* (the optimal minimum altitude) as g ≤ 0."""
+        def plant(mm):
+            g = PathConstraint("altitude_floor", lambda t, x, u, p: delta - x[1])
+            return mm.problem.with_(path=(*mm.problem.path, g))
+        return plant
+
+    Q = np.diag([1 / 100**2, 1 / 10**2, 1 / 5**2, 1 / DEG**2])
+    Qf = np.diag([0.0, 1 / 10**2, 1 / 5**2, 1 / (0.1 * DEG) ** 2])
+    return {
+        "example": example, "p": 20, "plant": floor, "problem": lambda sol: floor(sol.cost)(example.problem()),
+        "weights": dict(Q=Q, R=1 / DEG**2, Qf=Qf),
+        "weights_text": "Bryson: Q = diag(1/100², 1/10², 1/5², 1/(1°)²) for (x ft, h ft, V ft/s, γ), "
+                        "R = 1/(1°)², Qf = diag(0, 1/10², 1/5², 1/(0.1°)²)",
+        "scenarios": {
+            "windshear k ±20 %": dict(params={"k": 0.20}),
+            "k ±20 % and x(0)": dict(params={"k": 0.20}, x0={"h": 10.0, "V": 2.0}),
+        },
+        "x0_text": "h(0) ± 10 ft, V(0) ± 2 ft/s",
+    }
+
+
+SPECS = {"crane": crane_spec, "abort-landing": abort_spec}
+
+
+def optimal(name: str, spec: dict, cache: Path) -> tuple[Solution, dict]:
+    """The optimal Solution (cached as JSON) with the plant Problem attached."""
+    path = cache / f"{name}_p{spec['p']}.json"
+    info = {"file": str(path)}
+    if path.exists():
+        sol = Solution.load(path)
+        info["cpu_seconds"] = None
+    else:
+        start = time.process_time()
+        _, sol = spec["example"].reproduce(p=spec["p"])
+        info["cpu_seconds"] = time.process_time() - start
+        sol.save(path)
+    info.update(value=float(sol.cost), success=bool(sol.success), max_violation=float(sol.max_violation))
+    return dataclasses.replace(sol, problem=spec["problem"](sol)), info
+
+
+def zero_check(sol, ctl) -> dict:
+    """Closed loop with zero perturbation against the re-simulated optimum (issue: to 1e-8)."""
+    nominal = fb.simulate(ctl.nominal)
+    closed = fb.simulate(ctl.nominal, controller=ctl)
+    X = np.stack([ctl.nominal.x(t) for t in sol.t], axis=1)
+    return {"closed_vs_nominal_x": float(np.abs(closed.x - nominal.x).max()),
+            "closed_vs_nominal_u": float(np.abs(closed.u - nominal.u).max()),
+            "nominal_vs_rk_grid_x": float(np.abs(X - sol.x).max()),
+            "nominal": nominal.summary(), "closed": closed.summary()}
+
+
+def figures(name, ctl, pert, run, out: Path) -> list[str]:
+    """Open vs closed loop on the plant of one run (the worst open-loop terminal error)."""
+    pb = pert.build(**run["params"])
+    x0 = pb.x0.copy()
+    for s, dv in run["dx0"].items():
+        x0[pb.states.index(s)] += dv
+    runs = {"nominal": fb.simulate(ctl.nominal, ctl.nominal.solution.problem, points_per_unit=2000),
+            "open loop": fb.simulate(ctl.nominal, pb, x0=x0, points_per_unit=2000),
+            "closed loop": fb.simulate(ctl.nominal, pb, controller=ctl, x0=x0, points_per_unit=2000)}
+    shown = ", ".join(f"{k} = {v:.5g}" for k, v in run["params"].items())
+    shown += "".join(f", Δ{s}(0) = {v:+.3g}" for s, v in run["dx0"].items())
+    names = {"states": pb.states, "controls": pb.controls}
+    figs = [trajectories_figure(runs, names, f"{name}: {shown}", f"{name}_trajectories"),
+            constraints_figure(runs, pb, ctl.nominal.solution.params, f"{name}: {shown}", f"{name}_constraints")]
+    return [str(p.relative_to(ROOT)) for p in save_figures(figs, out)]
+
+
+def study(name: str, n: int, seed: int, cache: Path, figdir: Path, client=None) -> dict:
+    spec = SPECS[name]()
+    sol, info = optimal(name, spec, cache)
+    start = time.process_time()
+    ctl = fb.tvlqr(sol, **spec["weights"])
+    out = {"solution": info, "weights": spec["weights_text"], "tvlqr_cpu_seconds": time.process_time() - start,
+           "riccati_nfev": ctl.nfev, "zero_perturbation": zero_check(sol, ctl), "scenarios": {}, "figures": []}
+    for i, (label, kw) in enumerate(spec["scenarios"].items()):
+        plant = spec["plant"](sol.cost) if spec["plant"] else None
+        pert = fb.Perturbations(spec["example"], plant=plant, **kw)
+        start = time.process_time()
+        mc = fb.monte_carlo(sol, ctl, pert, n, seed + i, client=client)
+        rec = mc.to_dict()
+        rec["wall_cpu_seconds"] = time.process_time() - start
+        out["scenarios"][label] = rec
+        logging.info("%s / %s: %s", name, label, json.dumps(rec["table"]))
+        if i == len(spec["scenarios"]) - 1:
+            ok = [r for r in mc.runs if r.get("error") is None]
+            worst = max(ok, key=lambda r: r["open"]["terminal_error"])
+            out["figures"] += figures(name, ctl, pert, worst, figdir)
+            out["figures"].append(str(save_figures([distribution_figure(mc, f"{name}: {label}, {n} runs",
+                                                                        f"{name}_distribution")], figdir)[0].relative_to(ROOT)))
+    out["x0_text"] = spec["x0_text"]
+    return out
+
+
+def _g(v) -> str:
+    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.3g}"
+
+
+def markdown(results: dict, n: int, seed: int) -> str:
+    lines = ["# Neighbouring feedback around the optimal trajectory (issue 11)", "",
+             "Generated by `python scripts/feedback_study.py` (numbers below are measured, not typed).", "",
+             "The thesis' controls are open loop; Ch. 6.2 proposes, as future work, linearizing around the optimal "
+             "trajectory and regulating the deviation with a quadratic cost.  `cpet.feedback.tvlqr` does that: "
+             "A(t), B(t) are the CasADi Jacobians of the same traced model along x*(t), u*(t) (x* re-simulated with "
+             "DOP853, rtol 1e-10, per control interval), the Riccati equation −Ṗ = AᵀP + PA − PBR⁻¹BᵀP + Q, "
+             "P(T) = Qf is integrated backward with DOP853 (rtol 1e-8) interval by interval, and the composite "
+             "controller u = sat(u*(t) + K(t)(x − x*(t))), K = −R⁻¹BᵀP, is saturated at the control bounds.", "",
+             f"Each Monte Carlo run draws the model coefficients (and in the second scenario the initial state) "
+             f"uniformly in the stated ranges ({n} runs per scenario, numpy seed {seed} + scenario index) and simulates "
+             "open loop u*(t) and closed loop on the *same* plant with DOP853 (rtol 1e-10).  Terminal error: "
+             "max_j |x_j(T) − target_j|.  Violation: max(0, max_i max_t g_i) on a dense grid of 10⁴ points per unit "
+             "of scaled time (as verify()).  A run *violates* when its violation exceeds 1e-6 (the optimal "
+             "controls themselves re-simulate with violations below 1e-7).", ""]
+    for name, res in results.items():
+        z, s = res["zero_perturbation"], res["solution"]
+        lines += [f"## {name}", "",
+                  f"Optimal control: p = 20, value {s['value']:.7g}, verify() max violation {_g(s['max_violation'])}.  "
+                  f"Weights: {res['weights']}.  TVLQR build {res['tvlqr_cpu_seconds']:.2f} s CPU "
+                  f"({res['riccati_nfev']} Riccati right-hand sides).", "",
+                  f"Zero perturbation: closed loop vs re-simulated optimum, max |Δx| = {_g(z['closed_vs_nominal_x'])}, "
+                  f"max |Δu| = {_g(z['closed_vs_nominal_u'])} (required < 1e-8); the re-simulated optimum vs the "
+                  f"Solution's RK4 step grid: {_g(z['nominal_vs_rk_grid_x'])}.", ""]
+        for label, rec in res["scenarios"].items():
+            t = rec["table"]
+            lines += [f"### {label}" + (f" ({res['x0_text']})" if "x(0)" in label else ""), "",
+                      f"{t['runs']} runs, {t['failed']} failed, {rec['wall_cpu_seconds']:.0f} s CPU.", "",
+                      "| | open loop | closed loop |", "|---|---|---|"]
+            for metric, what in (("terminal_error", "terminal error"), ("max_violation", "constraint violation"),
+                                 ("cost", "cost")):
+                for stat in ("median", "p95", "worst"):
+                    lines.append(f"| {what}, {stat} | {_g(t['open'][metric][stat])} | {_g(t['closed'][metric][stat])} |")
+            if name == "abort-landing":
+                alt = {loop: np.array([s["value"] - r[loop]["violations"]["altitude_floor"]
+                                       for r in rec["runs"] if r.get("error") is None]) for loop in ("open", "closed")}
+                for stat, fn in (("median", np.median), ("worst", np.min)):
+                    lines.append(f"| min altitude (ft), {stat} | {fn(alt['open']):.1f} | {fn(alt['closed']):.1f} |")
+            lines += [f"| runs violating a constraint (> 1e-6) | {t['open']['violated']} / {t['runs'] - t['failed']} "
+                      f"| {t['closed']['violated']} / {t['runs'] - t['failed']} |",
+                      f"| closed loop smaller terminal error | | {t['closed_better_terminal']} / {t['runs'] - t['failed']} |",
+                      f"| closed loop violation ≤ open loop | | {t['closed_better_violation']} / {t['runs'] - t['failed']} |", ""]
+        lines += [f"![{f}]({Path(f).relative_to('docs')})" for f in res["figures"]] + [""]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--problems", nargs="+", default=list(SPECS), choices=list(SPECS))
+    ap.add_argument("--n", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--cache", type=Path, default=ROOT / "out" / "feedback",
+                    help="where the optimal Solutions are kept between runs (out/ is git-ignored)")
+    ap.add_argument("--json", type=Path, default=ROOT / "docs" / "feedback.json")
+    ap.add_argument("--md", type=Path, default=ROOT / "docs" / "feedback.md")
+    ap.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures" / "feedback")
+    ap.add_argument("--workers", type=int, default=None, help="run on a local Dask cluster with this many workers")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    args.cache.mkdir(parents=True, exist_ok=True)
+    results = {}
+    if args.workers:
+        from cpet.sweep import connect
+
+        with connect(workers=args.workers) as client:
+            for name in args.problems:
+                results[name] = study(name, args.n, args.seed, args.cache, args.figures, client)
+    else:
+        for name in args.problems:
+            results[name] = study(name, args.n, args.seed, args.cache, args.figures)
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"n": args.n, "seed": args.seed, "results": results}, indent=1, default=float))
+    args.md.write_text(markdown(results, args.n, args.seed))
+    logging.info("wrote %s and %s", args.json, args.md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -48,6 +48,9 @@ class ControlGrid:
     def __post_init__(self):
         if isinstance(self.p, bool) or not isinstance(self.p, (int, np.integer)) or self.p <= 0:
             raise ProblemError(f"ControlGrid.p: got {self.p!r}; the number of intervals must be an integer ≥ 1.")
+        if not isinstance(self.time_scaling, (bool, np.bool_)):
+            raise ProblemError(f"ControlGrid.time_scaling: got {self.time_scaling!r}; give True (switching times are "
+                               "decisions) or False (equal intervals).")
         if self.family not in FAMILIES:
             raise ProblemError(f"ControlGrid.family: got {self.family!r}; use one of {FAMILIES}.")
         if self.steps is None:
@@ -171,6 +174,8 @@ class Layout:
 
         pb, p = self.problem, self.grid.p
         if isinstance(control, np.ndarray) and control.ndim == 1 and control.size == self.n_core and self.n_core != pb.r:
+            if not np.isfinite(control).all():
+                raise ProblemError("guess: the decision vector contains NaN or inf; give finite numbers.")
             z = np.zeros(self.n)
             z[: self.n_core] = control
             if extra is not None:
@@ -189,12 +194,21 @@ class Layout:
             control = control.control_function()
         lb, ub = self.bounds()
         nodes = self._node_times(T0)
-        if control is None:
-            heights = np.tile(np.clip(0.0, pb.control_bounds[0], pb.control_bounds[1]), (self.n_nodes, 1))
-        elif callable(control):
-            heights = np.array([np.broadcast_to(np.asarray(control(t), dtype=float), (pb.r,)) for t in nodes])
-        else:
-            heights = np.tile(np.broadcast_to(np.asarray(control, dtype=float), (pb.r,)), (self.n_nodes, 1))
+        try:
+            if control is None:
+                heights = np.tile(np.clip(0.0, pb.control_bounds[0], pb.control_bounds[1]), (self.n_nodes, 1))
+            elif callable(control):
+                heights = np.array([np.broadcast_to(np.asarray(control(t), dtype=float), (pb.r,)) for t in nodes])
+            else:
+                heights = np.tile(np.broadcast_to(np.asarray(control, dtype=float), (pb.r,)), (self.n_nodes, 1))
+        except (TypeError, ValueError, IndexError) as exc:
+            raise ProblemError(
+                f"guess: cannot be used ({type(exc).__name__}: {exc}); give a number, {pb.r} control value(s), a function "
+                f"u(t) returning {pb.r} value(s), an earlier Solution, or a decision vector of length {self.n_core}."
+            ) from exc
+        if not np.isfinite(heights).all():
+            raise ProblemError(f"guess: the initial control contains NaN or inf ({heights[~np.isfinite(heights)][:3].tolist()}); "
+                               "give finite control values.")
         z[self.slices["sigma"]] = heights.reshape(-1)
         z[self.slices["theta"]] = T0
         z[self.slices["T"]] = T0

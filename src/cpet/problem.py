@@ -54,7 +54,10 @@ def _names(value, prefix: str, fieldname: str) -> tuple[str, ...]:
         return tuple(f"{prefix}{i + 1}" for i in range(int(value)))
     if isinstance(value, str):
         raise ProblemError(f"{fieldname}: got the string {value!r}; give a list of names, e.g. [{value!r}].")
-    names = tuple(value)
+    try:
+        names = tuple(value)
+    except TypeError:
+        raise ProblemError(f"{fieldname}: got {value!r}; give a count ≥ 0 or a list of names.") from None
     if not all(isinstance(n, str) and n for n in names):
         raise ProblemError(f"{fieldname}: every name must be a non-empty string, got {names!r}.")
     if len(set(names)) != len(names):
@@ -139,6 +142,8 @@ class Problem:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        if not isinstance(self.name, str) or not self.name:
+            raise ProblemError(f"name: got {self.name!r}; give the problem a non-empty string name.")
         set_("states", _names(self.states, "x", "states"))
         set_("controls", _names(self.controls, "u", "controls"))
         set_("params", _names(self.params, "p", "params"))
@@ -188,7 +193,10 @@ class Problem:
         for key, value in terminal.items():
             if key not in self.states:
                 raise ProblemError(f"terminal: {key!r} is not a state; states are {list(self.states)}.")
-            v = float(value)
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise ProblemError(f"terminal[{key!r}]: got {value!r}; give the target value of {key} as a number.") from None
             if not np.isfinite(v):
                 raise ProblemError(f"terminal[{key!r}]: {value} is not finite.")
             out[key] = v

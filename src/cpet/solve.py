@@ -93,8 +93,13 @@ def solve(
     grid = ControlGrid() if grid is None else grid
     if not isinstance(grid, ControlGrid):
         raise ProblemError(f"grid: expected a ControlGrid, got {type(grid).__name__}.")
-    if not (np.isfinite(tol) and tol > 0):
-        raise ProblemError(f"tol: got {tol}; give a positive feasibility tolerance such as 1e-6.")
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)) or not (np.isfinite(tol) and tol > 0):
+        raise ProblemError(f"tol: got {tol!r}; give a positive feasibility tolerance such as 1e-6.")
+    if isinstance(verify_points, bool) or not isinstance(verify_points, (int, np.integer)) or verify_points < 1:
+        raise ProblemError(f"verify_points: got {verify_points!r}; give an integer ≥ 1 (dense-grid points per unit "
+                           "of scaled time, default 10000).")
+    if callback is not None and not callable(callback):
+        raise ProblemError(f"callback: got {type(callback).__name__}; give a function of one outer-step row (dict), or None.")
     strat = strategy_from(strategy, problem)
     backend_ = backend(nlp)
     layout = grid.layout(problem, strat.n_extra)

@@ -206,6 +206,13 @@ class ViolationAvoidance(Strategy):
         res = run.solve_nlp(w, z_start)
         ver = run.verify(res.z)
         psi, hard = self.psi(ver, delta)
+        for _ in range(3):          # SLSQP may stop with the hard constraints met only to ~1e-4: resume
+            if hard <= run.tol or res.status in ("interrupted", "numerical"):
+                break
+            more = run.solve_nlp(w, res.z)
+            more.nit += res.nit
+            res, ver = more, run.verify(more.z)
+            psi, hard = self.psi(ver, delta)
         attained = psi <= self.psi_tol and hard <= run.tol
         run.record(delta=float(delta), psi=psi, eps=eps, cost=float(res.f), objective=float(res.f), hard_violation=hard,
                    violation=max(psi, hard), nit=res.nit, nlp_status=res.status, phase=phase, attained=bool(attained))

@@ -44,6 +44,9 @@ TF, H_STAR = 40.0, 1000.0
 WA, WB = 6e-8, -4e-11
 WC = -np.log(25.0 / 30.6) * 1e-12
 WD, WE = -8.02881e-8, 6.28083e-11
+# verify() tolerance of the hard constraints: fixed-step RK4 meets γ(tf) only to ~1e-4 rad here
+# (the power setting β(t) has a kink at t0 inside a step), while DOP853 re-simulates exactly.
+TOL = 1e-4
 X0, V0, GAMMA0, ALPHA0, GAMMA_F = 0.0, 239.7, -2.249 * DEG, 7.353 * DEG, 7.431 * DEG
 
 
@@ -139,18 +142,18 @@ def runner(example, p=None, strategy=None, nlp=None, **kw):
     best, runs = None, []
     for label, g in starts(example.name.endswith("rate")):
         t0 = time.process_time()
-        b = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0), nlp, guess=g)
+        b = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0), nlp, guess=g, tol=TOL)
         runs.append({"guess": label, "bisection": b.cost, "status": b.status.name, "max_violation": b.max_violation,
                      "steps": len(b.outer), "cpu": time.process_time() - t0})
         if b.success and (best is None or b.cost > best[1].cost):
             best = (g, b)
     g, b = best if best is not None else (starts(False)[0][1], b)
     t0 = time.process_time()
-    e = epigraph(mm, grid, None, nlp, guess=g)
+    e = epigraph(mm, grid, None, nlp, guess=g, tol=TOL)
     t1 = time.process_time()
     from ..strategies import ExactPenalty
     n_core = grid.layout(mm.auxiliary()).n_core
-    w = epigraph(mm, grid, ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost)
+    w = epigraph(mm, grid, ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost, tol=TOL)
     extra = {"starts": runs, "min_altitude_ft": b.cost, "epigraph_same_start": e.cost, "epigraph_status": e.status.name,
              "epigraph_cpu": t1 - t0, "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name,
              "agreement_rel_same_start": abs(b.cost - e.cost) / b.cost, "agreement_rel_warm": abs(b.cost - w.cost) / b.cost,

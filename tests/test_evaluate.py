@@ -153,13 +153,15 @@ def test_parameter_only_problem_without_controls():
     """r = 0 (optimal parameter selection, as PID tuning builds): x' = −k x + 1 on [0, 1/2), x(0) = 1.
 
     Reference: the same cost minimized over k by scipy's bounded scalar search on the
-    closed-form solution (independent of the sweep), tolerance 1e-6 in k.
+    closed-form solution (independent of the sweep).  Tolerances: the optimal cost to
+    relative 1e-8; k to 1e-3 (the cost is flat near its minimum, so SLSQP's ftol = 1e-10
+    pins k only to about sqrt(1e-10 / curvature)).
     """
     from scipy.integrate import quad
     from scipy.optimize import minimize_scalar
 
     pb = Problem(states=["x"], controls=[], params=["k"], param_bounds=(0, 10), param_guess=[1.0],
-                 dynamics=lambda t, x, u, p: [-p[0] * x[0] + np.where(t < 0.5 - 1e-9, 1.0, 0.0)], x0=[1.0], T=1.0,
+                 dynamics=lambda t, x, u, p: [-p[0] * x[0] + np.where(t < 0.5, 1.0, 0.0)], x0=[1.0], T=1.0,
                  running_cost=lambda t, x, u, p: (x[0] - 0.3) ** 2 + 0.01 * p[0] ** 2)
     sol = cpet.solve(pb, ControlGrid(p=10, time_scaling=False, steps=40))
     assert sol.success and sol.u.shape == (0, sol.t.size)
@@ -171,4 +173,5 @@ def test_parameter_only_problem_without_controls():
         return first + second + 0.01 * k ** 2
 
     best = minimize_scalar(exact_cost, bounds=(0.01, 10), method="bounded", options={"xatol": 1e-10})
-    assert abs(sol.params[0] - best.x) < 1e-6
+    assert abs(sol.cost - best.fun) <= 1e-8 * best.fun
+    assert abs(sol.params[0] - best.x) < 1e-3

@@ -63,7 +63,10 @@ def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: f
             continue
         u_of = _control(layout, sig, k, t0, t1)
 
-        def rhs(t, yy, u_of=u_of):
+        inset = 1e-9 * (t1 - t0)
+
+        def rhs(t, yy, u_of=u_of, lo=t0 + inset, hi=t1 - inset):
+            t = min(max(t, lo), hi)  # one-sided limits at the interval's ends (jumps in t at switches)
             x, u = yy[:n], u_of(t)
             dq = np.zeros(nq)
             for i, fn in integrands:

@@ -54,9 +54,17 @@ class Example:
             raise ProblemError(f"{self.name}: unknown argument(s) {sorted(unknown)}; it takes {sorted(allowed)}.")
         return self.factory(**{**self.options, **kw})
 
-    def reproduce(self, p: int | None = None, strategy=None, nlp=None, **kw) -> tuple[dict, Any]:
-        """Solve with the reproduction defaults; return (record, Solution)."""
+    def reproduce(self, p: int | None = None, strategy=None, nlp=None, callback=None, **kw) -> tuple[dict, Any]:
+        """Solve with the reproduction defaults; return (record, Solution).
+
+        ``callback`` receives each outer step's row (passed to runners that accept it).
+        """
         if self.runner is not None:
+            import inspect
+
+            params = inspect.signature(self.runner).parameters
+            if callback is not None and "callback" in params:
+                kw["callback"] = callback
             return self.runner(self, p=p, strategy=strategy, nlp=nlp, **kw)
         from ..solution import Status
         from ..solve import solve
@@ -70,12 +78,12 @@ class Example:
         guess, extra = self.guess, {}
         if self.presolve_fixed_grid and grid.time_scaling:
             strat = strategy_from(strategy, problem)
-            first = solve(problem, replace(grid, time_scaling=False), strat, nlp, guess=guess)
+            first = solve(problem, replace(grid, time_scaling=False), strat, nlp, guess=guess, callback=callback)
             extra["fixed_grid"] = {"value": first.cost, "success": first.success, "max_violation": first.max_violation,
                                    "seconds": first.timing["build"] + first.timing["solve"], "status": first.status.name}
             if first.status not in (Status.NUMERICAL, Status.INTERRUPTED):
                 guess, strategy = first, strat.warm()
-        sol = solve(problem, grid, strategy, nlp, guess=guess)
+        sol = solve(problem, grid, strategy, nlp, guess=guess, callback=callback)
         if self.extra is not None:
             extra.update(self.extra(sol))
         return record_from(self, sol, time.perf_counter() - start, extra), sol

@@ -18,9 +18,10 @@ lets z_j act only on its own interval I_{2,j} — the integral action is re-set 
 switching times, as the thesis' text describes and its gains need; ``"cumulative"``
 is the literal (4.2), every z_j acting for all t after its interval.
 
-Gains are selected by ``np.where`` on t with the test ``t < t_j − 1e-9`` (so t_j itself
-belongs to the interval it starts, within round-off of the integrator's clock); the
-grid must put every switching time on an interval boundary (``compatible_grid``).
+Gains are selected by ``np.where`` on t with an offset of 1e-9 at each switching time;
+at a switching instant the closed loop uses the mean of the left and right values (see
+``_ClosedLoop``).  The grid must put every switching time on an interval boundary
+(``compatible_grid``) so that no RK step straddles a switch.
 """
 
 from __future__ import annotations
@@ -36,22 +37,25 @@ from .problem import PathConstraint, Problem
 __all__ = ["PIDController", "pid_problem", "compatible_grid", "ACTIONS"]
 
 ACTIONS = ("P", "I", "D")
-TINY = 1e-9          # offset below each switching time in the gain selection
+TINY = 1e-9          # offset of the gain selection at each switching time
 INTEGRAL_FORMS = ("reset", "cumulative")
 
 
-def _piece(t, times: Sequence[float], values):
-    """values[j] for t in [times[j], times[j+1]) (last value from times[-2] on), by nested np.where."""
+def _piece(t, times: Sequence[float], values, side: str = "right"):
+    """values[j] on [times[j], times[j+1]) ("right": right-continuous, (4.3)), or on
+    (times[j], times[j+1]] ("left"), by nested np.where with the offset TINY at each inner time."""
+    shift = -TINY if side == "right" else TINY
     out = values[-1]
     for j in range(len(values) - 2, -1, -1):
-        out = np.where(t < times[j + 1] - TINY, values[j], out)
+        out = np.where(t < times[j + 1] + shift, values[j], out)
     return out
 
 
-def _indicator(t, times: Sequence[float], j: int):
-    """χ of [times[j], times[j+1]) (the first interval from −∞, the last to +∞), as 0/1 by np.where."""
-    inside = 1.0 if j == len(times) - 2 else np.where(t < times[j + 1] - TINY, 1.0, 0.0)
-    return inside if j == 0 else np.where(t < times[j] - TINY, 0.0, inside)
+def _indicator(t, times: Sequence[float], j: int, side: str = "right"):
+    """χ of I_j = [times[j], times[j+1]) (4.5) as 0/1 (open to ∓∞ at the outer ends); ``side`` as in ``_piece``."""
+    values = [0.0] * (len(times) - 1)
+    values[j] = 1.0
+    return _piece(t, times, values, side)
 
 
 def _times(value, T: float, field: str) -> tuple[float, ...]:
@@ -148,22 +152,26 @@ class PIDController:
         n1, n2, _ = self.sizes
         return k[:n1], k[n1:n1 + n2], k[n1 + n2:]
 
-    def integrands(self, t, y) -> list:
+    def integrands(self, t, y, side: str = "right") -> list:
         """q_j = (y − r) χ_{I2,j} (4.11), the right-hand sides of the integral states (4.12a)."""
         e = y - self.reference(t)
         times = self.switching["I"]
-        return [e * _indicator(t, times, j) for j in range(self.sizes[1])]
+        return [e * _indicator(t, times, j, side) for j in range(self.sizes[1])]
 
-    def control(self, t, y, ydot, z, k):
-        """u(t) of (4.16) from the output y, its rate ẏ = p(x), the integral states z and the gains k."""
+    def control(self, t, y, ydot, z, k, side: str = "right"):
+        """u(t) of (4.16) from the output y, its rate ẏ = p(x), the integral states z and the gains k.
+
+        ``side="left"`` gives the left limit at a switching time (the gains of the interval
+        that ends there); elsewhere both sides agree.
+        """
         k1, k2, k3 = self.split(k)
         times_i = self.switching["I"]
         if self.integral == "reset":
-            integral = _piece(t, times_i, [k2[j] * z[j] for j in range(len(k2))])
+            integral = _piece(t, times_i, [k2[j] * z[j] for j in range(len(k2))], side)
         else:
             integral = sum(k2[j] * z[j] for j in range(len(k2)))
-        proportional = _piece(t, self.switching["P"], list(k1)) * (y - self.reference(t))
-        derivative = _piece(t, self.switching["D"], list(k3)) * ydot
+        proportional = _piece(t, self.switching["P"], list(k1), side) * (y - self.reference(t))
+        derivative = _piece(t, self.switching["D"], list(k3), side) * ydot
         return proportional + integral + derivative
 
     def gains(self, P, I, D) -> np.ndarray:
@@ -273,24 +281,45 @@ def pid_problem(plant: Callable, output_rate: Callable, controller: PIDControlle
     lo, hi = _gain_box(gain_bounds, len(names), names)
     k0 = _gain_guess(gain_guess, lo, hi, names)
     items = _named_constraints(constraints)
+    _check_plant(plant, output_rate, x0, float(y0), plant_states)
     loop = _ClosedLoop(plant, output_rate, controller, n)
     ref, T = controller.reference, controller.T
     a1, a2, a3 = (float(a) for a in alpha)
 
-    def running_cost(t, X, U, k):
-        y, x, _ = loop.parts(X)
-        return a1 * (y - ref(t)) ** 2 + a2 * output_rate(x) ** 2 + a3 * loop.u(t, X, k) ** 2
+    def integrand(t, x, y, u):     # (4.8)
+        return a1 * (y - ref(t)) ** 2 + a2 * output_rate(x) ** 2 + a3 * u ** 2
 
     return Problem(
         states=(output, *plant_states, *z_names), controls=[], params=names, dynamics=loop.dynamics,
         x0=np.concatenate([[float(y0)], x0, np.zeros(n_int)]), T=T, param_bounds=(lo, hi), param_guess=k0,
-        running_cost=running_cost, terminal={output: float(ref(T))},
-        path=[PathConstraint(label, loop.constraint(g)) for label, g in items], name=name)
+        running_cost=loop.mean(integrand), terminal={output: float(ref(T))},
+        path=[PathConstraint(label, loop.mean(g)) for label, g in items], name=name)
+
+
+def _check_plant(plant, output_rate, x0, y0, plant_states) -> None:
+    """f(x0, y0, 0) must give one derivative per plant state, p(x0) one number."""
+    try:
+        fx, py = _flat(plant(x0.copy(), y0, 0.0)), _flat(output_rate(x0.copy()))
+    except Exception as exc:  # the user's code: report it against the field
+        raise ProblemError(f"plant/output_rate: calling them at x0 raised {type(exc).__name__}: {exc}.") from exc
+    if len(fx) != len(plant_states):
+        raise ProblemError(f"plant: returned {len(fx)} value(s) at x0, expected {len(plant_states)} "
+                           f"(one derivative per plant state {list(plant_states)}).")
+    if len(py) != 1:
+        raise ProblemError(f"output_rate: returned {len(py)} values at x0; p(x) must return the one number ẏ.")
 
 
 @dataclass(frozen=True)
 class _ClosedLoop:
-    """The augmented closed-loop system (4.13)-(4.15) on the state (y, x, z)."""
+    """The augmented closed-loop system (4.13)-(4.15) on the state (y, x, z).
+
+    Every function it hands to the Problem (dynamics, cost integrand, constraints) is the
+    mean of its values with the left and the right gains.  Both agree except at a switching
+    instant t_j, where the fixed-step sweep evaluates it twice — the last RK stage of the
+    step ending at t_j and the first stage of the step starting there — and the mean makes
+    those two errors cancel to first order.  With one-sided gains the ship's RK4 cost is
+    off by O(h), 6e-4 relative at h = 0.3 s; with the mean by 3e-7, falling as h⁴ (tests/test_pid.py).
+    """
 
     plant: Callable
     output_rate: Callable
@@ -300,21 +329,26 @@ class _ClosedLoop:
     def parts(self, X):
         return X[0], X[1:1 + self.n], X[1 + self.n:]
 
-    def u(self, t, X, k):
+    def u(self, t, X, k, side: str = "right"):
         y, x, z = self.parts(X)
-        return self.controller.control(t, y, self.output_rate(x), z, k)
+        return self.controller.control(t, y, self.output_rate(x), z, k, side)
 
     def dynamics(self, t, X, U, k):
         y, x, _ = self.parts(X)
-        u = self.u(t, X, k)
-        return [self.output_rate(x), *_flat(self.plant(x, y, u)), *self.controller.integrands(t, y)]
+        sides = []
+        for side in ("left", "right"):
+            u = self.u(t, X, k, side)
+            sides.append(np.array([self.output_rate(x), *_flat(self.plant(x, y, u)),
+                                   *self.controller.integrands(t, y, side)], dtype=object))
+        return list(0.5 * (sides[0] + sides[1]))
 
-    def constraint(self, g: Callable) -> Callable:
-        def path(t, X, U, k):
+    def mean(self, fn: Callable) -> Callable:
+        """(t, X, U, k) -> the mean over both sides of fn(t, x, y, u)."""
+        def wrapped(t, X, U, k):
             y, x, _ = self.parts(X)
-            return g(t, x, y, self.u(t, X, k))
+            return 0.5 * sum(fn(t, x, y, self.u(t, X, k, side)) for side in ("left", "right"))
 
-        return path
+        return wrapped
 
 
 def compatible_grid(controller: PIDController, p: int | None = None, steps: int = 10, scheme: str = "rk4"):

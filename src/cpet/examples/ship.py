@@ -119,7 +119,7 @@ def _overshoot(problem, gains, integral: str) -> float:
     return float(100.0 * (np.max(sim["x"][0]) / R - 1.0))
 
 
-def _run(example, p=None, strategy=None, nlp=None, **kw):
+def _run(example, p=None, strategy=None, nlp=None, callback=None, **kw):
     """Reproduction: the thesis gains checked by verify(), then the gains tuned by ``solve``."""
     import time
 
@@ -131,7 +131,8 @@ def _run(example, p=None, strategy=None, nlp=None, **kw):
     opts = {**example.options, **kw}
     problem = example.problem(**kw)
     thesis = check_gains(THESIS_GAINS, d=opts.get("d", 0.3), integral=opts.get("integral", "reset"), p=p)
-    sol = solve(problem, grid(p, opts.get("integral", "reset")), strategy or Penalty(), nlp or example.nlp)
+    sol = solve(problem, grid(p, opts.get("integral", "reset")), strategy or Penalty(), nlp or example.nlp,
+                callback=callback)
     extra = {"thesis_gains": thesis, "gains": dict(zip(problem.params, sol.params.tolist())),
              "terminal_error_x1": sol.verification["terminal_errors"]["x1"],
              "constraints": {k: v["max"] for k, v in sol.violation.items()},
@@ -157,3 +158,42 @@ EXAMPLES = (
         runner=_run,
     ),
 )
+
+
+def figures(gains, out_dir, *, d_values=(0.3, 0.6, -0.3), integral: str = "reset") -> list:
+    """Thesis-style figures of the closed loop with ``gains`` (Figures 4.2-4.7), written as PNG files.
+
+    heading vs reference and bounds (d = 0.3° and the robustness disturbances), rudder angle
+    with ±30°, rudder-rate constraint x4 − u with ±6°, and the control u; returns the paths.
+    """
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    from ..pid import simulate
+    from ..plot_pid import output_figure, signal_figure
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    deg, ctrl = 180.0 / np.pi, controller(integral)
+    runs = {f"d = {d:g}°": simulate(ship_pid(d=d, integral=integral), ctrl, gains) for d in d_values}
+    base = next(iter(runs.values()))
+    t, x4, u = base["t"], base["x"][3], base["u"]
+    bounds = {"1.01 r (g1)": lambda t: 1.01 * R + 0.0 * t, "h(t) (g2)": rise_bound}
+    figs = {
+        "heading.png": output_figure({k: runs[k] for k in list(runs)[:1]}, reference=lambda t: R + 0.0 * t,
+                                     bounds=bounds, scale=deg, ylabel="heading x1 [deg]", title="heading (Fig. 4.2)"),
+        "heading_robustness.png": output_figure(runs, reference=lambda t: R + 0.0 * t, bounds=bounds, scale=deg,
+                                                ylabel="heading x1 [deg]", title="heading, other d (Figs. 4.6, 4.7)"),
+        "rudder.png": signal_figure(t, {"rudder x4": x4}, limits=(-np.pi / 6, np.pi / 6), scale=deg,
+                                    ylabel="rudder angle [deg]", title="rudder angle (Fig. 4.5)"),
+        "rudder_rate.png": signal_figure(t, {"x4 − u": x4 - u}, limits=(-np.pi / 30, np.pi / 30), scale=deg,
+                                         ylabel="x4 − u [deg]", title="rudder-rate constraint (Fig. 4.3)"),
+        "control.png": signal_figure(t, {"u": u}, scale=deg, ylabel="u [deg]", title="control (Fig. 4.4)"),
+    }
+    paths = []
+    for name, fig in figs.items():
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        paths.append(out / name)
+    return paths

@@ -499,6 +499,7 @@ def _settings(factory, solve_kwargs, check) -> tuple[type, dict]:
         raise ProblemError(f"solve_kwargs: unknown or inapplicable key(s) {unknown}; allowed here: {list(allowed)}.")
     if kw.get("grid") is not None and not isinstance(kw["grid"], ControlGrid):
         raise ProblemError(f"solve_kwargs['grid']: expected a ControlGrid, got {type(kw['grid']).__name__}.")
+    _check_values(kw)
     ex = _resolve(factory)
     if check is not None:
         sol = check if isinstance(check, Solution) else Solution.load(check)
@@ -509,6 +510,22 @@ def _settings(factory, solve_kwargs, check) -> tuple[type, dict]:
         raise ProblemError(f"solve_kwargs: example {ex.name!r} runs its own solver; only 'grid' (its p), "
                            f"'strategy' and 'nlp' apply, got {sorted(kw)}.")
     return _Solve, kw
+
+
+def _check_values(kw: dict) -> None:
+    """Names and numbers of solve_kwargs checked before any cluster starts (as ``solve`` checks them)."""
+    from .strategies import table
+
+    if isinstance(kw.get("strategy"), str) and kw["strategy"].lower() not in table():
+        raise ProblemError(f"solve_kwargs['strategy']: unknown strategy {kw['strategy']!r}; use one of {sorted(table())}.")
+    if isinstance(kw.get("nlp"), str) and kw["nlp"].lower() not in ("slsqp", "ipopt"):
+        raise ProblemError(f"solve_kwargs['nlp']: unknown backend {kw['nlp']!r}; use one of ['ipopt', 'slsqp'].")
+    tol = kw.get("tol", 1e-6)
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)) or not (math.isfinite(tol) and tol > 0):
+        raise ProblemError(f"solve_kwargs['tol']: got {tol!r}; give a positive feasibility tolerance such as 1e-6.")
+    vp = kw.get("verify_points", 10_000)
+    if isinstance(vp, bool) or not isinstance(vp, (int, np.integer)) or vp < 1:
+        raise ProblemError(f"solve_kwargs['verify_points']: got {vp!r}; give an integer ≥ 1 (default 10000).")
 
 
 def _resolve(factory):

@@ -48,7 +48,11 @@ class SLSQP:
 
         D = nlp.typical()
         z0 = np.clip(np.asarray(nlp.z0, dtype=float), nlp.lbz, nlp.ubz)
-        F0, _ = fj(z0)
+        try:
+            F0, _ = fj(z0)
+        except NumericalFailure as exc:  # already NaN at the initial guess: nothing to iterate from
+            where = locate_nonfinite(ev, exc.z, w)
+            return self._partial(best, ev, "numerical", f"NaN or inf in the functionals at the initial guess: {where}", counts)
         scale = self._scale(F0[0])
         eq = np.nonzero(nlp.lbg == nlp.ubg)[0]
         lo = np.nonzero((nlp.lbg != nlp.ubg) & np.isfinite(nlp.lbg))[0]

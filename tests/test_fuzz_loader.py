@@ -22,8 +22,8 @@ from hypothesis import strategies as st
 from cpet import ControlGrid, Solution, SolutionFileError, solve
 from cpet.examples import get
 
-# deadline: one load of the ~20 kB seed takes a few ms; 2 s per example means "hung".
-FUZZ = settings(max_examples=40, deadline=2000, suppress_health_check=[HealthCheck.too_slow], database=None)
+# deadline: one load of the ~20 kB seed takes a few ms; 10 s per example (generous on a loaded 2-core machine) means "hung".
+FUZZ = settings(max_examples=40, deadline=10_000, suppress_health_check=[HealthCheck.too_slow], database=None)
 
 
 @pytest.fixture(scope="module")

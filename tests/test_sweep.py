@@ -70,8 +70,8 @@ def test_bad_input_is_caught_before_any_cluster(tmp_path):
     with pytest.raises(ValueError, match="workers: only applies to the embedded LocalCluster"):
         sweep("lq", {"T": [1.0]}, out=tmp_path, workers=2, address="tcp://127.0.0.1:1")
     assert run_cli("lq", {"Tmax": ["1"]}, workers=1, address=None, out=str(tmp_path / "c")) == 2
-    with pytest.raises(ProblemError, match="no example called 'ship-pid'"):
-        ship_pid([0.3], out=tmp_path / "s")
+    with pytest.raises(ProblemError, match="no example called 'ship-pid-x'"):
+        ship_pid([0.3], out=tmp_path / "s", example="ship-pid-x")
 
 
 # -- the worker kill -----------------------------------------------------------------------------

@@ -50,8 +50,17 @@ def test_state_reaching_a_singularity_gives_a_numerical_status_with_where():
 
 @pytest.mark.parametrize("name, p", [("lq", 10), ("robot-min-time", 4), ("teo-free", 10)])
 def test_same_problem_twice_gives_bit_identical_results(name, p):
+    """Fast variants (small p) in CI; the fast set at reproduction settings is the slow test below."""
     ex = get(name)
     grid = ControlGrid(p=p, family=ex.grid.family, time_scaling=ex.grid.time_scaling)
     a = cpet.solve(ex.problem(), grid, ex.strategy, guess=ex.guess)
     b = cpet.solve(ex.problem(), grid, ex.strategy, guess=ex.guess)
     assert a.z.tobytes() == b.z.tobytes() and a.cost == b.cost
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", __import__("cpet.examples", fromlist=["fast_set"]).fast_set())
+def test_every_fast_set_example_is_bit_identical_at_reproduction_settings(name):
+    a_rec, a = get(name).reproduce()
+    b_rec, b = get(name).reproduce()
+    assert a.z.tobytes() == b.z.tobytes() and a.cost == b.cost and a_rec["value"] == b_rec["value"]

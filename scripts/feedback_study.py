@@ -121,8 +121,9 @@ def figures(name, ctl, pert, run, out: Path) -> list[str]:
     return [str(p.relative_to(ROOT)) for p in save_figures(figs, out)]
 
 
-def study(name: str, n: int, seed: int, cache: Path, figdir: Path, client=None) -> dict:
+def study(name: str, n: int, seed: int, cache: Path, figdir: Path, client=None, scenarios: int | None = None) -> dict:
     spec = SPECS[name]()
+    spec["scenarios"] = dict(list(spec["scenarios"].items())[:scenarios])
     sol, info = optimal(name, spec, cache)
     start = time.process_time()
     ctl = fb.tvlqr(sol, **spec["weights"])
@@ -166,6 +167,18 @@ def markdown(results: dict, n: int, seed: int) -> str:
              "max_j |x_j(T) − target_j|.  Violation: max(0, max_i max_t g_i) on a dense grid of 10⁴ points per unit "
              "of scaled time (as verify()).  A run *violates* when its violation exceeds 1e-6 (the optimal "
              "controls themselves re-simulate with violations below 1e-7).", ""]
+    lines += ["## Does the thesis' warning hold?", "",
+              "Ch. 6.2: \"the constraints may not be satisfied with such a composite controller\".  Measured "
+              "(runs with a violation > 1e-6, and the worst violation):", "",
+              "| problem | scenario | open loop: runs violating | closed loop: runs violating | open worst | closed worst |",
+              "|---|---|---|---|---|---|"]
+    for name, res in results.items():
+        for label, rec in res["scenarios"].items():
+            t = rec["table"]
+            m = t["runs"] - t["failed"]
+            lines.append(f"| {name} | {label} | {t['open']['violated']} / {m} | {t['closed']['violated']} / {m} "
+                         f"| {_g(t['open']['max_violation']['worst'])} | {_g(t['closed']['max_violation']['worst'])} |")
+    lines.append("")
     for name, res in results.items():
         z, s = res["zero_perturbation"], res["solution"]
         lines += [f"## {name}", "",
@@ -191,6 +204,8 @@ def markdown(results: dict, n: int, seed: int) -> str:
                     lines.append(f"| min altitude (ft), {stat} | {fn(alt['open']):.1f} | {fn(alt['closed']):.1f} |")
             lines += [f"| runs violating a constraint (> 1e-6) | {t['open']['violated']} / {t['runs'] - t['failed']} "
                       f"| {t['closed']['violated']} / {t['runs'] - t['failed']} |",
+                      "| runs violating, per constraint | " + ", ".join(f"{k}: {v}" for k, v in t["open"]["violated_by"].items())
+                      + " | " + ", ".join(f"{k}: {v}" for k, v in t["closed"]["violated_by"].items()) + " |",
                       f"| closed loop smaller terminal error | | {t['closed_better_terminal']} / {t['runs'] - t['failed']} |",
                       f"| closed loop violation ≤ open loop | | {t['closed_better_violation']} / {t['runs'] - t['failed']} |", ""]
         lines += [f"![{f}]({Path(f).relative_to('docs')})" for f in res["figures"]] + [""]
@@ -208,19 +223,27 @@ def main(argv=None) -> int:
     ap.add_argument("--md", type=Path, default=ROOT / "docs" / "feedback.md")
     ap.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures" / "feedback")
     ap.add_argument("--workers", type=int, default=None, help="run on a local Dask cluster with this many workers")
+    ap.add_argument("--previous", type=Path, default=None,
+                    help="a JSON written before: its problems not in --problems are kept (tables recomputed from its runs)")
+    ap.add_argument("--scenarios", type=int, default=None, help="run only the first N scenarios of each problem")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     args.cache.mkdir(parents=True, exist_ok=True)
     results = {}
+    if args.previous is not None:
+        results = {k: v for k, v in json.loads(args.previous.read_text())["results"].items() if k not in args.problems}
     if args.workers:
         from cpet.sweep import connect
 
         with connect(workers=args.workers) as client:
             for name in args.problems:
-                results[name] = study(name, args.n, args.seed, args.cache, args.figures, client)
+                results[name] = study(name, args.n, args.seed, args.cache, args.figures, client, args.scenarios)
     else:
         for name in args.problems:
-            results[name] = study(name, args.n, args.seed, args.cache, args.figures)
+            results[name] = study(name, args.n, args.seed, args.cache, args.figures, None, args.scenarios)
+    for res in results.values():     # tables from the runs, so older JSON gets the current table()
+        for rec in res["scenarios"].values():
+            rec["table"] = fb.MonteCarlo(rec["runs"], rec["seed"], rec["perturbations"], rec["tol"]).table()
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"n": args.n, "seed": args.seed, "results": results}, indent=1, default=float))
     args.md.write_text(markdown(results, args.n, args.seed))

@@ -156,14 +156,21 @@ def test_unknown_state_in_x0_perturbation_is_recorded(crane):
 
 @pytest.mark.slow
 def test_crane_study_closed_loop_beats_open_loop_over_100_runs(crane):
-    """The issue's study at test scale: 100 runs, crane a4, a6 ± 5 % (p = 10 optimum)."""
+    """The issue's study at test scale: 100 runs, crane a4, a6 ± 5 % (p = 10 optimum).
+
+    Measured at p = 20 (docs/feedback.md): terminal error median 0.49 → 0.004, worst 1.55 → 0.018;
+    violation worst 0.40 → 0.0039, but the closed loop violates *more often* (81 vs 49 runs) by
+    small amounts (median 1.9e-4), the thesis' Ch. 6.2 warning: x5 rides its bound −1, which the
+    open loop keeps exactly (ẋ5 = 9 u2 does not depend on a4, a6) and the feedback does not.
+    """
     sol, ctl = crane
     pert = fb.Perturbations(ex.get("crane"), params={"a4": 0.05, "a6": 0.05})
     table = fb.monte_carlo(sol, ctl, pert, 100, seed=5).table()
     assert table["failed"] == 0
-    for metric in ("terminal_error", "max_violation"):
-        for stat in ("median", "worst"):
-            assert table["closed"][metric][stat] < table["open"][metric][stat]
+    for stat in ("median", "worst"):
+        assert table["closed"]["terminal_error"][stat] < 0.1 * table["open"]["terminal_error"][stat]
+    assert table["closed"]["max_violation"]["worst"] < 0.1 * table["open"]["max_violation"]["worst"]
+    assert table["closed"]["violated"] > table["open"]["violated"]     # the warning holds
 
 
 @pytest.mark.slow
@@ -179,3 +186,23 @@ def test_monte_carlo_on_dask_matches_the_plain_loop(crane):
     for a, b in zip(plain.runs, dask.runs):
         assert a["params"] == b["params"] and b["error"] is None
         assert a["closed"]["terminal_error"] == pytest.approx(b["closed"]["terminal_error"], rel=1e-12)
+
+
+def test_figures_of_open_and_closed_loop(lq_solution, tmp_path):
+    from cpet.plot import save_figures
+    from cpet.plot_feedback import constraints_figure, distribution_figure, trajectories_figure
+    from cpet.problem import PathConstraint
+
+    ctl = fb.tvlqr(lq_solution, lqm.Q, lqm.R, lqm.S)
+    pb = lq_solution.problem.with_(path=[PathConstraint("speed", lambda t, x, u, p: x[1] - 0.5)])
+    x0 = pb.x0 + 0.2
+    runs = {"nominal": fb.simulate(ctl.nominal, points_per_unit=200),
+            "open loop": fb.simulate(ctl.nominal, pb, x0=x0, points_per_unit=200),
+            "closed loop": fb.simulate(ctl.nominal, pb, controller=ctl, x0=x0, points_per_unit=200)}
+    mc = fb.MonteCarlo([{"error": None, "open": runs["open loop"].summary(), "closed": runs["closed loop"].summary(),
+                         "cpu_seconds": 0.0}], 0, {}, 1e-6)
+    figs = [trajectories_figure(runs, {"states": pb.states, "controls": pb.controls}),
+            constraints_figure(runs, pb), distribution_figure(mc)]
+    paths = save_figures(figs, tmp_path)
+    assert [p.name for p in paths] == ["feedback_trajectories.png", "feedback_constraints.png", "feedback_distribution.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)

@@ -503,6 +503,11 @@ class MonteCarlo:
                           "worst": _stat(np.max, v)}
             viol = self.values(loop, "max_violation")
             row["violated"] = int(np.sum(viol > self.tol))
+            by: dict = {}
+            for r in self.runs:
+                for name, v in (r[loop]["violations"].items() if r.get("error") is None else ()):
+                    by[name] = by.get(name, 0) + int(v > self.tol)
+            row["violated_by"] = by
             row["violated_fraction"] = float(np.mean(viol > self.tol)) if viol.size else math.nan
             out[loop] = row
         ok = [r for r in self.runs if r.get("error") is None]

@@ -75,7 +75,7 @@ class Example:
             grid = ControlGrid(p=p, family=grid.family, time_scaling=grid.time_scaling, scheme=grid.scheme)
         start = time.perf_counter()
         problem, strategy, nlp = self.problem(**kw), strategy or self.strategy, nlp or self.nlp
-        guess, extra = self.guess, {}
+        guess, extra, first = self.guess, {}, None
         if self.presolve_fixed_grid and grid.time_scaling:
             strat = strategy_from(strategy, problem)
             first = solve(problem, replace(grid, time_scaling=False), strat, nlp, guess=guess, callback=callback)
@@ -84,6 +84,11 @@ class Example:
             if first.status not in (Status.NUMERICAL, Status.INTERRUPTED):
                 guess, strategy = first, strat.warm()
         sol = solve(problem, grid, strategy, nlp, guess=guess, callback=callback)
+        if first is not None and first.success and (not sol.success or first.cost < sol.cost):
+            # equal durations are a feasible point of the time-scaled problem: keep the better verified one
+            extra["time_scaled"] = {"value": sol.cost, "success": sol.success, "status": sol.status.name,
+                                    "message": sol.message, "max_violation": sol.max_violation}
+            sol = first
         if self.extra is not None:
             extra.update(self.extra(sol))
         return record_from(self, sol, time.perf_counter() - start, extra), sol

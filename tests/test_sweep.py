@@ -199,8 +199,8 @@ def test_extreme_state_study_on_lq(tmp_path, client):
     assert (tmp_path / "study.csv").exists() and json.loads((tmp_path / "study.json").read_text())["rows"]
     with pytest.raises(ProblemError, match="'h' is not a state of lq"):
         extreme_state_study("lq", {"T": [1.0, 2.0]}, state="h", out=tmp_path, solve_kwargs=LQ_FAST, client=client)
-    with pytest.raises(ProblemError, match="no example called 'abort-landing'"):
-        abort_landing([0.6], [600.0], out=tmp_path / "a", client=client)
+    with pytest.raises(ProblemError, match="no example called 'abort-landing-x'"):
+        abort_landing([0.6], [600.0], out=tmp_path / "a", client=client, example="abort-landing-x")
 
 
 def test_robustness_study_verifies_fixed_values(tmp_path, client):

@@ -23,7 +23,10 @@ from cpet import ControlGrid, Solution, SolutionFileError, solve
 from cpet.examples import get
 
 # deadline: one load of the ~20 kB seed takes a few ms; 10 s per example (generous on a loaded 2-core machine) means "hung".
-FUZZ = settings(max_examples=40, deadline=10_000, suppress_health_check=[HealthCheck.too_slow], database=None)
+# derandomize: CI sees the same 40 examples every run (a 100 000-deep draw made hypothesis's replay
+# inconsistent once: FlakyStrategyDefinition).
+FUZZ = settings(max_examples=40, deadline=10_000, suppress_health_check=[HealthCheck.too_slow], database=None,
+                derandomize=True)
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +98,7 @@ weird_values = st.one_of(
     st.builds(lambda v: {"__float__": v}, weird_scalars),
     st.builds(lambda v, s: {"__array__": v, "shape": s}, st.lists(weird_scalars, max_size=4),
               st.lists(st.integers(-3, 10 ** 12), max_size=3)),
-    st.builds(_nested, st.sampled_from([50, 5000, 100_000]), weird_scalars),   # deep nesting
+    st.builds(_nested, st.sampled_from([50, 5000]), weird_scalars),   # deep nesting (100 000: hand-written test below)
 )
 
 

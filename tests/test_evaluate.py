@@ -64,7 +64,7 @@ def check_gradients(ev: Evaluator, z, w, rng):
     np.testing.assert_allclose(fwd, J @ v, rtol=1e-9, atol=1e-12 * np.abs(J @ v).max())
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True, database=None)
 @given(
     seed=st.integers(0, 10_000),
     time_scaling=st.booleans(),

@@ -18,7 +18,7 @@ from scipy.linalg import expm
 
 from cpet import ControlGrid, Direct, Evaluator, Problem, solve
 
-FEW = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
+FEW = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None, derandomize=True)
 
 seeds = st.integers(0, 2 ** 32 - 1)
 

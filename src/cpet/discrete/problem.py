@@ -24,28 +24,17 @@ import numpy as np
 
 from .. import trace
 from ..errors import ProblemError
-from ..problem import _bounds, _inside, _names, _vector
+from ..problem import Canonical, _bounds, _inside, _names, _vector
 
 __all__ = ["DiscreteProblem", "DiscreteCanonical", "StepConstraint"]
 
 
 @dataclass(frozen=True)
-class DiscreteCanonical:
+class DiscreteCanonical(Canonical):
     """A canonical constraint Φ(x(M)) + Σ_k L(k, x(k), x(k−hx), u(k), u(k−hu)), (2.15).
 
-    ``kind`` is "eq" (= 0, (2.14a)) or "le" (≤ 0, (2.14b)).
+    ``kind`` is "eq" (= 0, (2.14a)) or "le" (≤ 0, (2.14b)); validated as ``cpet.Canonical``.
     """
-
-    name: str
-    terminal: Callable | None = None
-    running: Callable | None = None
-    kind: str = "le"
-
-    def __post_init__(self):
-        if self.kind not in ("eq", "le"):
-            raise ProblemError(f"canonical[{self.name}].kind: got {self.kind!r}; use 'eq' (= 0) or 'le' (≤ 0).")
-        if self.terminal is None and self.running is None:
-            raise ProblemError(f"canonical[{self.name}]: give a terminal part Φ(x), a running part L(k, x, xd, u, ud), or both.")
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ perturbations, and write ``docs/feedback.json``, ``docs/feedback.md`` and the fi
     python scripts/feedback_study.py                       # crane and abort-landing, n = 100
     python scripts/feedback_study.py --problems crane --n 20
     python scripts/feedback_study.py --workers 2           # on a local Dask cluster
+    python scripts/feedback_study.py --markdown-only       # rewrite docs/feedback.md from docs/feedback.json
 
 CPU seconds are measured with time.process_time (the machine is shared).
 """
@@ -93,13 +94,25 @@ def optimal(name: str, spec: dict, cache: Path) -> tuple[Solution, dict]:
     return dataclasses.replace(sol, problem=spec["problem"](sol)), info
 
 
-def zero_check(sol, ctl) -> dict:
-    """Closed loop with zero perturbation against the re-simulated optimum (issue: to 1e-8)."""
+def zero_check(sol, ctl, weights) -> dict:
+    """Closed loop with zero perturbation against the re-simulated optimum (issue: to 1e-8).
+
+    At the study's tolerances (rtol 1e-10) the two integrations differ by about rtol × |x|, so
+    besides the absolute difference the scaled one max_i |Δx_i| / max(1, max_t |x*_i|) is given,
+    and the absolute one again with every integration at rtol 1e-12.
+    """
     nominal = fb.simulate(ctl.nominal)
     closed = fb.simulate(ctl.nominal, controller=ctl)
     X = np.stack([ctl.nominal.x(t) for t in sol.t], axis=1)
+    scale = np.maximum(1.0, np.abs(nominal.x).max(axis=1))[:, None]
+    tight = fb.tvlqr(sol, **weights, nominal=fb.Nominal.of(sol, rtol=1e-12, atol=1e-12))
+    n12 = fb.simulate(tight.nominal, rtol=1e-12, atol=1e-12)
+    c12 = fb.simulate(tight.nominal, controller=tight, rtol=1e-12, atol=1e-12)
     return {"closed_vs_nominal_x": float(np.abs(closed.x - nominal.x).max()),
+            "closed_vs_nominal_x_scaled": float((np.abs(closed.x - nominal.x) / scale).max()),
             "closed_vs_nominal_u": float(np.abs(closed.u - nominal.u).max()),
+            "closed_vs_nominal_x_rtol1e-12": float(np.abs(c12.x - n12.x).max()),
+            "closed_vs_nominal_u_rtol1e-12": float(np.abs(c12.u - n12.u).max()),
             "nominal_vs_rk_grid_x": float(np.abs(X - sol.x).max()),
             "nominal": nominal.summary(), "closed": closed.summary()}
 
@@ -128,7 +141,7 @@ def study(name: str, n: int, seed: int, cache: Path, figdir: Path, client=None, 
     start = time.process_time()
     ctl = fb.tvlqr(sol, **spec["weights"])
     out = {"solution": info, "weights": spec["weights_text"], "tvlqr_cpu_seconds": time.process_time() - start,
-           "riccati_nfev": ctl.nfev, "zero_perturbation": zero_check(sol, ctl), "scenarios": {}, "figures": []}
+           "riccati_nfev": ctl.nfev, "zero_perturbation": zero_check(sol, ctl, spec["weights"]), "scenarios": {}, "figures": []}
     for i, (label, kw) in enumerate(spec["scenarios"].items()):
         plant = spec["plant"](sol.cost) if spec["plant"] else None
         pert = fb.Perturbations(spec["example"], plant=plant, **kw)
@@ -150,6 +163,46 @@ def study(name: str, n: int, seed: int, cache: Path, figdir: Path, client=None, 
 
 def _g(v) -> str:
     return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.3g}"
+
+
+NOTES = {
+    "crane": "The crane's optimum rides the bound x5 = −1 for about its first half (problems.md).  In open loop "
+             "ẋ5 = 9 u2 does not depend on a4, a6, so x5 keeps its bound exactly and the open-loop violations are all "
+             "x4 ≤ 2.5 (x4 must reach 2.5 at T); the feedback moves u2 to correct the other states and so pushes x5 "
+             "slightly past −1 (x5_lower above): the composite controller violates *more often* but by far less.",
+    "abort-landing": "The constraint judged is the maxmin's own floor h(t) ≥ δ* (δ* the nominal minimum altitude): "
+                     "a stronger downburst (k > 1) pushes any controller below it, so in both loops the runs that violate "
+                     "are those with k above about 1 (see the thresholds below); the feedback raises the worst "
+                     "minimum altitude.  In strong shear "
+                     "the composite α sits on its bound αmax = 17.2° (saturation) for long stretches (figure).",
+}
+
+
+def reading(results: dict) -> list[str]:
+    """Sentences computed from the tables, and the model facts that explain them."""
+    out = ["Reading the numbers:", ""]
+    for name, res in results.items():
+        for label, rec in res["scenarios"].items():
+            t = rec["table"]
+            o, c, m = t["open"], t["closed"], t["runs"] - t["failed"]
+            often = "more often" if c["violated"] > o["violated"] else ("as often" if c["violated"] == o["violated"] else "less often")
+            out.append(f"- {name}, {label}: the closed loop has the smaller terminal error in {t['closed_better_terminal']} / {m} "
+                       f"runs (median {_g(c['terminal_error']['median'])} vs {_g(o['terminal_error']['median'])}); it violates "
+                       f"a constraint {often} than the open loop ({c['violated']} vs {o['violated']} runs), worst violation "
+                       f"{_g(c['max_violation']['worst'])} vs {_g(o['max_violation']['worst'])}.")
+        if name in NOTES:
+            out += ["", NOTES[name], ""]
+        for label, rec in res["scenarios"].items():
+            for key in rec["perturbations"]["params"]:
+                for loop in ("open", "closed"):
+                    ok = [r for r in rec["runs"] if r.get("error") is None]
+                    bad = [r["params"][key] for r in ok if r[loop]["max_violation"] > rec["tol"]]
+                    good = [r["params"][key] for r in ok if r[loop]["max_violation"] <= rec["tol"]]
+                    if name == "abort-landing" and bad and good:
+                        out.append(f"- {label}, {loop} loop: violating runs have {key} ≥ {min(bad):.4g}; "
+                                   f"runs that meet the floor have {key} ≤ {max(good):.4g}.")
+        out.append("")
+    return out
 
 
 def markdown(results: dict, n: int, seed: int) -> str:
@@ -178,7 +231,7 @@ def markdown(results: dict, n: int, seed: int) -> str:
             m = t["runs"] - t["failed"]
             lines.append(f"| {name} | {label} | {t['open']['violated']} / {m} | {t['closed']['violated']} / {m} "
                          f"| {_g(t['open']['max_violation']['worst'])} | {_g(t['closed']['max_violation']['worst'])} |")
-    lines.append("")
+    lines += ["", *reading(results), ""]
     for name, res in results.items():
         z, s = res["zero_perturbation"], res["solution"]
         lines += [f"## {name}", "",
@@ -186,8 +239,12 @@ def markdown(results: dict, n: int, seed: int) -> str:
                   f"Weights: {res['weights']}.  TVLQR build {res['tvlqr_cpu_seconds']:.2f} s CPU "
                   f"({res['riccati_nfev']} Riccati right-hand sides).", "",
                   f"Zero perturbation: closed loop vs re-simulated optimum, max |Δx| = {_g(z['closed_vs_nominal_x'])}, "
-                  f"max |Δu| = {_g(z['closed_vs_nominal_u'])} (required < 1e-8); the re-simulated optimum vs the "
-                  f"Solution's RK4 step grid: {_g(z['nominal_vs_rk_grid_x'])}.", ""]
+                  f"max |Δu| = {_g(z['closed_vs_nominal_u'])} (DOP853 rtol 1e-10)"
+                  + (f"; scaled by max(1, max|x*_i|): {_g(z['closed_vs_nominal_x_scaled'])}; with every integration at "
+                     f"rtol 1e-12: max |Δx| = {_g(z['closed_vs_nominal_x_rtol1e-12'])}, "
+                     f"max |Δu| = {_g(z['closed_vs_nominal_u_rtol1e-12'])}" if "closed_vs_nominal_x_scaled" in z else "")
+                  + f" (required < 1e-8).  The re-simulated optimum vs the Solution's RK4 step grid (the engine's "
+                  f"discretization error, not the feedback's): {_g(z['nominal_vs_rk_grid_x'])}.", ""]
         for label, rec in res["scenarios"].items():
             t = rec["table"]
             lines += [f"### {label}" + (f" ({res['x0_text']})" if "x(0)" in label else ""), "",
@@ -226,8 +283,16 @@ def main(argv=None) -> int:
     ap.add_argument("--previous", type=Path, default=None,
                     help="a JSON written before: its problems not in --problems are kept (tables recomputed from its runs)")
     ap.add_argument("--scenarios", type=int, default=None, help="run only the first N scenarios of each problem")
+    ap.add_argument("--markdown-only", action="store_true", help="rewrite --md from --json without simulating")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if args.markdown_only:       # rewrite the page from the JSON, no simulation
+        data = json.loads(args.json.read_text())
+        for res in data["results"].values():
+            for rec in res["scenarios"].values():
+                rec["table"] = fb.MonteCarlo(rec["runs"], rec["seed"], rec["perturbations"], rec["tol"]).table()
+        args.md.write_text(markdown(data["results"], data["n"], data["seed"]))
+        return 0
     args.cache.mkdir(parents=True, exist_ok=True)
     results = {}
     if args.previous is not None:

@@ -23,8 +23,7 @@ from cpet import ControlGrid, Solution, SolutionFileError, solve
 from cpet.examples import get
 
 # deadline: one load of the ~20 kB seed takes a few ms; 10 s per example (generous on a loaded 2-core machine) means "hung".
-# derandomize: CI sees the same 40 examples every run (a 100 000-deep draw made hypothesis's replay
-# inconsistent once: FlakyStrategyDefinition).
+# derandomize: CI sees the same 40 examples every run.
 FUZZ = settings(max_examples=40, deadline=10_000, suppress_health_check=[HealthCheck.too_slow], database=None,
                 derandomize=True)
 
@@ -98,7 +97,9 @@ weird_values = st.one_of(
     st.builds(lambda v: {"__float__": v}, weird_scalars),
     st.builds(lambda v, s: {"__array__": v, "shape": s}, st.lists(weird_scalars, max_size=4),
               st.lists(st.integers(-3, 10 ** 12), max_size=3)),
-    st.builds(_nested, st.sampled_from([50, 5000]), weird_scalars),   # deep nesting (100 000: hand-written test below)
+    st.builds(_nested, st.just(50), weird_scalars),   # nesting; recursion-limit depths are hand-written below
+    # (a draw deep enough to hit the recursion limit makes hypothesis's replay inconsistent: the limit
+    # depends on the stack depth at which the example runs — FlakyStrategyDefinition in CI)
 )
 
 
@@ -160,6 +161,17 @@ def test_fields_with_wrong_types(seed, data, value):
     except (ValueError, RecursionError):     # json itself cannot write this tree: nothing to load
         return
     _load_bytes(work, text.encode())
+
+
+@pytest.mark.parametrize("depth", [5000, 100_000])
+def test_a_field_nested_beyond_the_recursion_limit(seed, depth):
+    _, tree, work = seed
+    tree = copy.deepcopy(tree)
+    tree["cost"] = _nested(depth, 1.0)
+    with pytest.raises(SolutionFileError):
+        Solution.from_dict(tree)
+    text = '{"format": "cpet-solution", "version": 1, "cost": ' + "[" * depth + "1" + "]" * depth + "}"
+    assert _load_bytes(work, text.encode()) is None
 
 
 @pytest.mark.parametrize("text", [

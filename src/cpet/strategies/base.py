@@ -109,13 +109,16 @@ class Margins:
     grid.  When verify() finds g_i > tol while the solver's own step-point
     values are below it, the violation lies *between* grid points and no
     penalty or transcription parameter can remove it: η_i is raised by 1.5×
-    the gap instead, so the constraint is met at every instant.
+    the gap instead, so the constraint is met at every instant.  A margin whose
+    last raise did not cut the violation by 10 % is not raised again (the outer
+    loop then applies its own update instead of repeating a useless step).
     """
 
     def __init__(self, problem, offset: int):
         self.names = [g.name for g in problem.path]
         self.offset = offset
         self.eta = np.zeros(len(self.names))
+        self._after_raise: dict[str, float] = {}   # violation when η_i was last raised
 
     def exprs(self, fs) -> list:
         """g_i + η_i, with η_i the strategy inputs w[offset + i]."""
@@ -128,8 +131,10 @@ class Margins:
         for i, name in enumerate(self.names):
             v = ver["constraints"].get(name, {}).get("max", -np.inf)
             on_grid = float(np.max(G[i])) if G.size else -np.inf  # the user's g at the step points
-            if v > run.tol and on_grid < v - 0.5 * run.tol and on_grid <= 0.5 * v:
+            stalled = name in self._after_raise and v > 0.9 * self._after_raise[name]
+            if v > run.tol and on_grid < v - 0.5 * run.tol and on_grid <= 0.5 * v and not stalled:
                 self.eta[i] += 1.5 * (v - on_grid)
+                self._after_raise[name] = v
                 raised = True
         return raised
 

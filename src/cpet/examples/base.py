@@ -34,7 +34,7 @@ class Example:
     nlp: str = "slsqp"
     guess: Any = None
     fast: bool = True
-    presolve_fixed_grid: bool = False   # warm-start time scaling from the equal-interval optimum
+    presolve_fixed_grid: bool = False   # also try time scaling warm-started from the equal-interval optimum
     runner: Callable | None = None
     extra: Callable | None = None   # (solution) -> dict of example-specific numbers
     options: dict = field(default_factory=dict)  # factory keyword defaults for the reproduction
@@ -66,32 +66,39 @@ class Example:
             if callback is not None and "callback" in params:
                 kw["callback"] = callback
             return self.runner(self, p=p, strategy=strategy, nlp=nlp, **kw)
-        from ..solution import Status
         from ..solve import solve
-        from ..strategies import strategy_from
 
         grid = self.grid or ControlGrid()
         if p is not None:
             grid = ControlGrid(p=p, family=grid.family, time_scaling=grid.time_scaling, scheme=grid.scheme)
         start = time.perf_counter()
         problem, strategy, nlp = self.problem(**kw), strategy or self.strategy, nlp or self.nlp
-        guess, extra, first = self.guess, {}, None
+        extra: dict = {}
+        sol = solve(problem, grid, strategy, nlp, guess=self.guess, callback=callback)
         if self.presolve_fixed_grid and grid.time_scaling:
-            strat = strategy_from(strategy, problem)
-            first = solve(problem, replace(grid, time_scaling=False), strat, nlp, guess=guess, callback=callback)
-            extra["fixed_grid"] = {"value": first.cost, "success": first.success, "max_violation": first.max_violation,
-                                   "seconds": first.timing["build"] + first.timing["solve"], "status": first.status.name}
-            if first.status not in (Status.NUMERICAL, Status.INTERRUPTED):
-                guess, strategy = first, strat.warm()
-        sol = solve(problem, grid, strategy, nlp, guess=guess, callback=callback)
-        if first is not None and first.success and (not sol.success or first.cost < sol.cost):
-            # equal durations are a feasible point of the time-scaled problem: keep the better verified one
-            extra["time_scaled"] = {"value": sol.cost, "success": sol.success, "status": sol.status.name,
-                                    "message": sol.message, "max_violation": sol.max_violation}
-            sol = first
+            sol = self._best_with_presolve(problem, grid, strategy, nlp, callback, sol, extra)
         if self.extra is not None:
             extra.update(self.extra(sol))
         return record_from(self, sol, time.perf_counter() - start, extra), sol
+
+    def _best_with_presolve(self, problem, grid, strategy, nlp, callback, cold, extra):
+        """Also solve on equal intervals, warm-start time scaling from it (``Strategy.warm``), and
+        keep the best verified of: cold time-scaled, warm time-scaled, equal intervals (a feasible
+        point of the time-scaled problem).  Every candidate is recorded in ``extra["starts"]``."""
+        from ..solution import Status
+        from ..solve import solve
+        from ..strategies import strategy_from
+
+        strat = strategy_from(strategy, problem)
+        fixed = solve(problem, replace(grid, time_scaling=False), strat, nlp, guess=self.guess, callback=callback)
+        candidates = {"cold": cold, "fixed_grid": fixed}
+        if fixed.status not in (Status.NUMERICAL, Status.INTERRUPTED):
+            candidates["warm"] = solve(problem, grid, strat.warm(), nlp, guess=fixed, callback=callback)
+        extra["starts"] = {k: {"value": c.cost, "success": c.success, "status": c.status.name,
+                               "max_violation": c.max_violation, "seconds": c.timing["build"] + c.timing["solve"]}
+                           for k, c in candidates.items()}
+        verified = [c for c in candidates.values() if c.success]
+        return min(verified, key=lambda c: c.cost) if verified else cold
 
 
 def record_from(example: Example, sol, seconds: float, extra: dict | None = None, value: float | None = None) -> dict:

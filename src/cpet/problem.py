@@ -12,7 +12,7 @@ numpy-style operations; cpet traces it into CasADi SX (see ``trace``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -106,6 +106,29 @@ def _inside(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return out
 
 
+def _unique_items(items, cls, fieldname):
+    """Yield the entries of a list of ``cls`` objects (or one), checking type and unique names."""
+    if isinstance(items, cls):
+        items = [items]
+    names = set()
+    for item in items:
+        if not isinstance(item, cls):
+            raise ProblemError(f"{fieldname}: entries must be {cls.__name__} objects, got {type(item).__name__}.")
+        if item.name in names:
+            raise ProblemError(f"{fieldname}: the name {item.name!r} is used twice; names must be unique.")
+        names.add(item.name)
+        yield item
+
+
+def checked_replace(obj, changes: dict):
+    """``dataclasses.replace`` that names unknown fields (the copy is validated again)."""
+    known = {f.name for f in fields(obj)}
+    unknown = set(changes) - known
+    if unknown:
+        raise ProblemError(f"with_: unknown field(s) {sorted(unknown)}; fields are {sorted(known)}.")
+    return replace(obj, **changes)
+
+
 @dataclass(frozen=True)
 class Problem:
     """A continuous-time optimal control problem, validated once at construction.
@@ -163,8 +186,8 @@ class Problem:
             raise ProblemError(f"param_guess: {guess.tolist()} lies outside param_bounds; move it inside.")
         set_("param_guess", guess)
         set_("terminal", self._check_terminal(self.terminal))
-        set_("canonical", tuple(self._check_items(self.canonical, Canonical, "canonical")))
-        set_("path", tuple(self._check_items(self.path, PathConstraint, "path")))
+        set_("canonical", tuple(_unique_items(self.canonical, Canonical, "canonical")))
+        set_("path", tuple(_unique_items(self.path, PathConstraint, "path")))
         self._check_functions()
 
     # -- validation helpers -------------------------------------------------
@@ -201,19 +224,6 @@ class Problem:
                 raise ProblemError(f"terminal[{key!r}]: {value} is not finite.")
             out[key] = v
         return out
-
-    @staticmethod
-    def _check_items(items, cls, fieldname):
-        if isinstance(items, cls):
-            items = [items]
-        names = set()
-        for item in items:
-            if not isinstance(item, cls):
-                raise ProblemError(f"{fieldname}: entries must be {cls.__name__} objects, got {type(item).__name__}.")
-            if item.name in names:
-                raise ProblemError(f"{fieldname}: the name {item.name!r} is used twice; names must be unique.")
-            names.add(item.name)
-            yield item
 
     def _check_functions(self):
         """Evaluate every function once on floats at (0, x0, u, p) and trace it once."""
@@ -262,10 +272,4 @@ class Problem:
 
     def with_(self, **changes) -> "Problem":
         """A copy with some fields changed (validated again)."""
-        from dataclasses import fields, replace
-
-        known = {f.name for f in fields(self)}
-        unknown = set(changes) - known
-        if unknown:
-            raise ProblemError(f"with_: unknown field(s) {sorted(unknown)}; fields are {sorted(known)}.")
-        return replace(self, **changes)
+        return checked_replace(self, changes)

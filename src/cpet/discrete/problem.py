@@ -16,7 +16,7 @@ Python with numpy-style operations, traced once into CasADi SX (``cpet.trace``);
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import casadi as ca
@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import trace
 from ..errors import ProblemError
-from ..problem import Canonical, _bounds, _inside, _names, _vector
+from ..problem import Canonical, _bounds, _inside, _names, _unique_items, _vector, checked_replace
 
 __all__ = ["DiscreteProblem", "DiscreteCanonical", "StepConstraint"]
 
@@ -133,8 +133,8 @@ class DiscreteProblem:
         set_("control_bounds", (lo, hi))
         set_("phi", _history(self.phi, self.hx, n, self.x0, "phi"))
         set_("gamma", _history(self.gamma, self.hu, r, np.zeros(r), "gamma"))
-        set_("canonical", tuple(_items(self.canonical, DiscreteCanonical, "canonical")))
-        set_("step_constraints", tuple(_items(self.step_constraints, StepConstraint, "step_constraints")))
+        set_("canonical", tuple(_unique_items(self.canonical, DiscreteCanonical, "canonical")))
+        set_("step_constraints", tuple(_unique_items(self.step_constraints, StepConstraint, "step_constraints")))
         self._check_functions()
 
     @staticmethod
@@ -230,21 +230,4 @@ class DiscreteProblem:
 
     def with_(self, **changes) -> "DiscreteProblem":
         """A copy with some fields changed (validated again)."""
-        known = {f.name for f in fields(self)}
-        unknown = set(changes) - known
-        if unknown:
-            raise ProblemError(f"with_: unknown field(s) {sorted(unknown)}; fields are {sorted(known)}.")
-        return replace(self, **changes)
-
-
-def _items(items, cls, fieldname):
-    if isinstance(items, cls):
-        items = [items]
-    names = set()
-    for item in items:
-        if not isinstance(item, cls):
-            raise ProblemError(f"{fieldname}: entries must be {cls.__name__} objects, got {type(item).__name__}.")
-        if item.name in names:
-            raise ProblemError(f"{fieldname}: the name {item.name!r} is used twice; names must be unique.")
-        names.add(item.name)
-        yield item
+        return checked_replace(self, changes)

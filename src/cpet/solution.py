@@ -7,6 +7,7 @@ bit-identical numbers.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -136,9 +137,14 @@ class Solution:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            json.dump(self.to_dict(), fh, allow_nan=True)
-        os.replace(tmp, path)
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(json.dumps(self.to_dict(), allow_nan=True))  # dumps uses the C encoder, dump does not
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
         return path
 
     @classmethod
@@ -209,7 +215,10 @@ _ARRAY_FIELDS = {"z", "sigma", "theta", "switching_times", "params", "t", "x", "
 
 def _encode(v):
     if isinstance(v, np.ndarray):
-        return {"__array__": [_encode_float(x) for x in v.ravel().tolist()], "shape": list(v.shape)}
+        flat = v.ravel().tolist()
+        if v.dtype.kind == "f" and not np.isfinite(v).all():
+            flat = [_encode_float(x) for x in flat]
+        return {"__array__": flat, "shape": list(v.shape)}
     if isinstance(v, dict):
         return {str(k): _encode(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
@@ -232,7 +241,9 @@ def _encode_float(x: float):
 def _decode(v, name: str = ""):
     if isinstance(v, dict):
         if "__array__" in v:
-            flat = [_decode(x) for x in v["__array__"]]
+            flat = v["__array__"]
+            if not isinstance(flat, list) or not all(type(x) in (float, int) for x in flat):
+                flat = [_decode(x) for x in flat]
             return np.array(flat, dtype=float).reshape(v["shape"])
         if "__float__" in v:
             return float(v["__float__"])

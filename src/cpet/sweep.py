@@ -246,7 +246,12 @@ class _Task:
 
 
 class _Solve(_Task):
-    """Solve the point's Problem; the payload is the Solution as a dict."""
+    """Solve the point's Problem; the payload is the finished result file's text and summary row.
+
+    The JSON is encoded here, on the worker, so the client only writes bytes: encoding a
+    long trajectory on the client would serialize the sweep (measured in
+    benchmarks/sweep_throughput.py).
+    """
 
     kind = "solve"
 
@@ -257,11 +262,15 @@ class _Solve(_Task):
         if ex is not None and ex.runner is not None:
             grid = kw.pop("grid", None)
             record, sol = ex.reproduce(p=None if grid is None else grid.p, **kw, **params)
-            return {"solution": sol.to_dict(), "value": float(record["value"])}
-        if ex is not None:
-            kw = {"grid": ex.grid, "strategy": ex.strategy, "nlp": ex.nlp, "guess": ex.guess, **kw}
-        sol = solve(self.problem(params), **kw)
-        return {"solution": sol.to_dict(), "value": float(sol.cost)}
+            value = float(record["value"])
+        else:
+            if ex is not None:
+                kw = {"grid": ex.grid, "strategy": ex.strategy, "nlp": ex.nlp, "guess": ex.guess, **kw}
+            sol = solve(self.problem(params), **kw)
+            value = float(sol.cost)
+        plain = json.loads(_canonical(params))
+        sol = replace(sol, extra={**sol.extra, "sweep": {"params": plain, "value": value}})
+        return {"text": json.dumps(sol.to_dict(), allow_nan=True), "row": _solution_row(sol, value)}
 
 
 class _Check(_Task):
@@ -348,10 +357,8 @@ def _store(kind, out: Path, name: str, params: dict, payload: dict | None, error
                                         "verification": payload["check"]}))
         row = _check_row(payload["check"], tol)
     else:
-        sol = Solution.from_dict(payload["solution"], source=name)
-        sol = replace(sol, extra={**sol.extra, "sweep": {"params": plain, "value": payload["value"]}})
-        sol.save(path)
-        row = _solution_row(sol, payload["value"])
+        _write_atomic(path, payload["text"])
+        row = payload["row"]
     with contextlib.suppress(FileNotFoundError):
         err_path.unlink()
     return {**base, **row, "file": str(path.relative_to(out))}

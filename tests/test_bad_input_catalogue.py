@@ -315,20 +315,61 @@ def _check_infeasible(sol):
     assert sol.violation["below"]["max"] <= -4 + 1e-6  # the other constraint holds (x ≤ t ≤ 1)
 
 
-@pytest.mark.parametrize("strategy", [Penalty(max_outer=BUDGET), ExactPenalty(max_outer=BUDGET)], ids=["penalty", "exact-penalty"])
-def test_infeasible_penalty_strategies_reach_the_least_violation(strategy):
+STRATEGIES = [Penalty(max_outer=BUDGET), ExactPenalty(max_outer=BUDGET), Transcription(max_outer=BUDGET)]
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES, ids=lambda s: s.name)
+def test_infeasible_strategies_reach_the_least_violation(strategy):
+    """Every continuous-constraint strategy ends INFEASIBLE at the least violation 1.5 (by hand), names it and
+    where it occurs, within the budget; the returned iterate is the least violation reached in the outer record."""
     sol = solve(unreachable(), ControlGrid(p=4), strategy=strategy)
     _check_infeasible(sol)
     assert sol.violation["ahead"]["max"] <= LEAST + 1e-6   # verify(): dense grid, DOP853 rtol 1e-10
+    assert "(the least violation reached)" in sol.message
+    assert f"at t = {sol.violation['ahead']['t']:.6g}" in sol.message
+    assert sol.violation["ahead"]["max"] <= min(row["violation"] for row in sol.outer) + 1e-9
 
 
-def test_infeasible_transcription_is_reported_within_the_budget():
+def test_infeasible_transcription_solves_a_least_violation_phase():
+    """SLSQP stalls at the guess u = 0 (violation 2.5, 'Positive directional derivative'); after two failed
+    solves that do not cut the violation the strategy minimizes the violation alone and stops there."""
     sol = solve(unreachable(), ControlGrid(p=4), strategy=Transcription(max_outer=BUDGET))
-    _check_infeasible(sol)
+    actions = [row["action"] for row in sol.outer]
+    assert actions[-1] == "least-violation" and actions.count("least-violation") == 1
+    assert sol.outer[0]["violation"] > LEAST + 0.5 >= sol.outer[-1]["violation"]
 
 
-@pytest.mark.xfail(strict=True, reason="Transcription on an infeasible problem: SLSQP stops at once ('constraints "
-                   "incompatible') and the guess u = 0 (violation 2.5) is returned, not the least violation 1.5")
-def test_infeasible_transcription_reaches_the_least_violation():
-    sol = solve(unreachable(), ControlGrid(p=4), strategy=Transcription(max_outer=BUDGET))
-    assert sol.violation["ahead"]["max"] <= LEAST + 1e-6
+class _Stalling:
+    """An SLSQP that returns its starting point as 'failed' for the first ``n`` solves (a stalled NLP)."""
+
+    name = "slsqp"
+
+    def __init__(self, n):
+        from cpet.nlp.slsqp import SLSQP
+
+        self.n, self.inner = n, SLSQP()
+
+    def solve(self, nlp):
+        from cpet.nlp.base import NLPResult
+
+        if self.n > 0:
+            self.n -= 1
+            F = nlp.evaluator.values(nlp.z0, nlp.w)
+            return NLPResult(np.array(nlp.z0), float(F[0]), False, "failed", "stalled (test)", 0, 0, 0)
+        return self.inner.solve(nlp)
+
+
+@pytest.mark.parametrize("c", [0.5, 0.9])
+def test_least_violation_phase_restores_a_feasible_problem(c):
+    """A feasible problem (x ≥ c·t, met by u ≡ c) on which the NLP stalls twice at the violated guess u = 0:
+    the least-violation phase cuts the violation (to ~1e-4 for c = 0.9: the squared violation is flat near
+    zero), the continuation goes on from that point and succeeds; it is not reported infeasible."""
+    pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0, control_bounds=(-1, 1),
+                 running_cost=lambda t, x, u, p: u[0] ** 2, path=[PathConstraint("ahead", lambda t, x, u, p: c * t - x[0])])
+    sol = solve(pb, ControlGrid(p=4), strategy=Transcription(max_outer=10), nlp=_Stalling(2))
+    actions = [row["action"] for row in sol.outer]
+    assert actions[:3] == ["violated", "violated", "least-violation"], actions
+    assert sol.outer[2]["violation"] <= 0.1 * c
+    assert sol.success and sol.status is Status.SUCCESS, sol.message
+    assert sol.violation["ahead"]["max"] <= 1e-6
+    assert sol.cost == pytest.approx(c ** 2, rel=1e-2)   # u ≡ c is optimal: ∫ u² = c²

@@ -9,6 +9,7 @@ with the cost, the terminal equalities and the canonical constraints.
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
 from ..errors import ProblemError
@@ -146,7 +147,11 @@ class ContinuationStrategy(Strategy):
     ``start()``, ``w(state)``, ``refine(state)`` (after a verified solve; return
     False when finished) and ``tighten(state, ver)`` (after a violated one;
     return False when the budget is exhausted).  Violations between grid
-    points raise the constraint margins instead (see Margins).
+    points raise the constraint margins instead (see Margins).  When two failed
+    NLP solves in a row leave the violation uncut, one outer step is a
+    least-violation phase (see ``least_violation``); a problem that stays
+    violated ends with status infeasible at the least violation reached (the
+    iterate returned, its worst constraint and time named in the message).
     """
 
     max_outer = 30
@@ -154,8 +159,23 @@ class ContinuationStrategy(Strategy):
 
     def run(self, run):
         state, z, best, retries = self.start(run), run.z0, None, 0
+        least, stuck, phased = None, None, False   # least violation reached; last failed NLP's violation
         for _ in range(self.max_outer):
             w = self.w(state)
+            if stuck is not None and stuck[1] and not phased:
+                phased = True
+                res, ver = least_violation(run, w, z)
+                run.record(**self.row(state, res), cost=ver["cost"], objective=res.f, violation=ver["max_violation"],
+                           nit=res.nit, nlp_status=res.status, action="least-violation")
+                if classify(run, res, ver) == "stop":
+                    status, message = judge(res, ver, run.tol)
+                    return (best[0], best[1], status, message + "; the last verified iterate is kept") if best \
+                        else (res.z, w, status, message)
+                least = _less(least, res.z, w, ver)
+                if ver["max_violation"] > max(run.tol, 0.1 * stuck[0]):
+                    break                     # the violation cannot be cut (locally): infeasible
+                z, stuck = res.z, None        # feasible or nearly: go on from the restored point
+                continue
             z = self.adjust_start(state, run, z)
             res = run.solve_nlp(w, z, **self.nlp_kwargs(state, run))
             ver = run.verify(res.z)
@@ -172,6 +192,15 @@ class ContinuationStrategy(Strategy):
                 retries += 1
                 continue
             retries = 0
+            if action == "violated":
+                least = _less(least, res.z, w, ver)
+                if not res.success:           # two failed NLP solves in a row, the violation not cut by 10 %
+                    v = ver["max_violation"]
+                    stuck = (v, stuck is not None and v > 0.9 * stuck[0])
+                else:
+                    stuck = None
+            else:
+                stuck = None
             if action in ("accept", "retry"):
                 note = "" if action == "accept" else f" (NLP: {res.message})"
                 best = (res.z, w, Status.SUCCESS, f"verified feasible, max violation {ver['max_violation']:.2e}{note}")
@@ -182,8 +211,10 @@ class ContinuationStrategy(Strategy):
                 break
         if best is not None:
             return best
+        z, w, ver = least if least is not None else (res.z, w, ver)
         name, v, t = worst_constraint(ver)
-        return res.z, w, Status.INFEASIBLE, f"{name} still violated by {v:.3g} at t = {t:.6g} after {len(run.rows)} outer steps"
+        return z, w, Status.INFEASIBLE, (f"{name} still violated by {v:.3g} at t = {t:.6g} after {len(run.rows)} outer "
+                                         "steps (the least violation reached)")
 
     def nlp_kwargs(self, state, run) -> dict:
         return {}
@@ -193,6 +224,60 @@ class ContinuationStrategy(Strategy):
 
     def row(self, state, res) -> dict:
         return {k: v for k, v in state.items() if isinstance(v, float)}
+
+
+def _less(least, z, w, ver):
+    """The (z, w, verify report) of least maximum violation: ``least`` or the new one."""
+    if least is None or ver["max_violation"] < least[2]["max_violation"]:
+        return (z, w, ver)
+    return least
+
+
+def least_violation(run, w, z0):
+    """The least-violation phase: minimize the constraint violation only, from ``z0``.
+
+    When the NLP stalls on a violated point (two failed solves in a row that do
+    not cut the violation), the problem may admit no feasible control at all.
+    This phase minimizes
+
+        V = Σ_i ∫_0^1 max{0, g_i}² ds + Σ_j (violation of terminal/canonical constraint j)²
+
+    over the same decision vector, with only the horizon condition Σθ/p = T kept
+    as a constraint (the exact penalty's Δ and Δ1, (5.30), (5.32), without the cost).
+    When it cannot cut the maximum violation below a tenth of the stalled one
+    (nor below tol), its minimizer is a point of least violation: the outer loop
+    stops with status infeasible and reports it.  Otherwise the continuation goes
+    on from the restored point (the squared violation is flat near zero, so a
+    feasible problem may be left violated by ~1e-4 here; the next step removes it).
+    Returns (NLPResult, verify report).
+    """
+    from ..evaluate import Evaluator
+    from ..nlp import NLP
+
+    ev = getattr(run, "_least_violation_evaluator", None)
+    if ev is None:
+        fs = FunctionalSet(run.layout)
+        fs.add_standard_constraints()
+        V = ca.SX(0)
+        for g, expr in zip(run.problem.path, fs.path_exprs()):
+            V = V + fs.integral(ca.fmax(0, expr) ** 2, f"V[{g.name}]", measure="s")
+        kept = []
+        for out in fs.outputs:
+            if out.name == "horizon":
+                kept.append(out)
+                continue
+            if np.isfinite(out.upper):
+                V = V + ca.fmax(0, out.expr - out.upper) ** 2
+            if np.isfinite(out.lower):
+                V = V + ca.fmax(0, out.lower - out.expr) ** 2
+        fs.outputs = kept
+        fs.set_objective(V)
+        ev = run._least_violation_evaluator = Evaluator(fs)
+    lbg, ubg = ev.fs.bounds_g
+    nlp = NLP(ev, np.zeros(0), np.asarray(z0, dtype=float), run.lbz, run.ubz, lbg, ubg, scale=run.layout.typical())
+    res = run.backend.solve(nlp)
+    run.nit += res.nit
+    return res, run.verify(res.z)
 
 
 def classify(run, res, ver) -> str:

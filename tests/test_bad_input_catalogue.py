@@ -38,6 +38,8 @@ PROBLEM_CASES = [
     ("x0-strings", dict(x0="ab"), r"x0: not numeric .*give 2 number\(s\)"),
     ("x0-none", dict(x0=None), r"x0: not numeric .*give 2 number\(s\)"),
     ("x0-too-long", dict(x0=[0.0, 1.0, 2.0]), r"x0: has 3 entries, expected 2"),
+    ("x0-2d", dict(x0=[[0.0], [-1.0]]), r"x0: has shape \(2, 1\), expected a flat list of 2 number\(s\).*np\.ravel"),
+    ("control-bounds-2d", dict(control_bounds=([[-1.0]], [[1.0]])), r"control_bounds lower: has shape \(1, 1\), expected a flat list of 1"),
     ("x0-minus-inf", dict(x0=[-np.inf, 0.0]), r"x0: contains NaN or inf .*use finite numbers"),
     ("T-nan", dict(T=np.nan), r"T: got nan; the horizon must be a finite number > 0"),
     ("T-inf", dict(T=np.inf), r"T: got inf; the horizon must be a finite number > 0"),
@@ -242,6 +244,22 @@ def test_sweep_bad_values_and_keywords(tmp_path):
         sweep("lq", {"T": [1.0]}, out=tmp_path, processes=2)
 
 
+# -- verify() on a decision vector of the wrong size ------------------------------------------------------------------
+@pytest.mark.parametrize("z, match", [
+    (np.zeros(3), r"z: has length 3, expected length 8 \(the layout of this problem and grid: sigma 4, theta 4\); give Solution\.z"),
+    (np.zeros(9), r"z: has length 9, expected length 8"),
+    (np.zeros((2, 4)), r"z: has shape \(2, 4\), expected length 8"),
+    (["a"] * 8, r"z: not numeric .*give the decision vector of 8 numbers"),
+], ids=["short", "long", "2d", "strings"])
+def test_verify_wrong_z(z, match):
+    from cpet.verify import verify
+
+    pb = make()
+    with pytest.raises(ProblemError, match=match):
+        verify(pb, ControlGrid(p=4).layout(pb), z)
+    assert verify(pb, ControlGrid(p=4).layout(pb), np.full(8, 1.0))["ok"]   # the right length still works
+
+
 # -- discrete problems ------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("kw, match", [
     (dict(hx=5), r"hx: got 5; the state delay must be an integer with 0 ≤ hx < M = 5"),
@@ -253,8 +271,11 @@ def test_sweep_bad_values_and_keywords(tmp_path):
     (dict(dynamics=lambda k, x, xd, u, ud: [x[5], x[0]]), r"dynamics: calling it on numbers raised IndexError"),
     (dict(terminal_cost=lambda x: [x[0], x[1]]), r"terminal_cost: returned 2 value\(s\), expected 1"),
     (dict(states=0), r"states/controls: a discrete problem needs at least one state and one control"),
+    (dict(name=3), r"name: got 3; give the problem a non-empty string name"),
+    (dict(name=""), r"name: got ''; give the problem a non-empty string name"),
+    (dict(x0=[[1.0, 2.0]]), r"x0: has shape \(1, 2\), expected a flat list of 2 number\(s\)"),
 ], ids=["hx-equals-M", "hu-negative", "hx-bool", "M-negative", "x0-inf", "bounds-nan", "dynamics-raises",
-        "terminal-cost-size", "no-states"])
+        "terminal-cost-size", "no-states", "name-int", "name-empty", "x0-2d"])
 def test_discrete_problem(kw, match):
     with pytest.raises(ProblemError, match=match):
         discrete(**kw)

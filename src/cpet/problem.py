@@ -67,9 +67,12 @@ def _names(value, prefix: str, fieldname: str) -> tuple[str, ...]:
 
 def _vector(value, size: int, fieldname: str, allow_inf: bool = False) -> np.ndarray:
     try:
-        arr = np.asarray(value, dtype=float).reshape(-1) if np.ndim(value) else np.full(size, float(value))
+        arr = np.asarray(value, dtype=float) if np.ndim(value) else np.full(size, float(value))
     except (TypeError, ValueError) as exc:
         raise ProblemError(f"{fieldname}: not numeric ({exc}); give {size} number(s).") from exc
+    if arr.ndim > 1:   # never flattened silently: a (2, 3) array is not 6 numbers in a known order
+        raise ProblemError(f"{fieldname}: has shape {arr.shape}, expected a flat list of {size} number(s) "
+                           f"(one per name); pass np.ravel(...) of it if that order is meant.")
     if arr.size != size:
         raise ProblemError(f"{fieldname}: has {arr.size} entries, expected {size} (one per name).")
     if np.isnan(arr).any() or (not allow_inf and not np.isfinite(arr).all()):

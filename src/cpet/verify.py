@@ -16,6 +16,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .errors import ProblemError
 from .grid import Layout
 
 __all__ = ["verify"]
@@ -45,7 +46,16 @@ def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: f
     ``constraints`` {name: {"max": max g, "t": where}}, ``canonical``,
     ``max_violation`` (the largest violation of anything) and the settings.
     """
-    z = np.asarray(z, dtype=float)
+    try:
+        z = np.asarray(z, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"z: not numeric ({exc}); give the decision vector of {layout.n} numbers "
+                           "(Solution.z, or a vector laid out by the same ControlGrid).") from exc
+    if z.ndim != 1 or z.size != layout.n:
+        got = f"shape {z.shape}" if z.ndim != 1 else f"length {z.size}"
+        raise ProblemError(f"z: has {got}, expected length {layout.n} (the layout of this problem and grid: "
+                           f"{', '.join(f'{k} {v.stop - v.start}' for k, v in layout.slices.items() if v.stop > v.start)}); "
+                           "give Solution.z, or the problem and grid it was solved with.")
     tau = layout.switching_times(z)
     sig = layout.sigma_matrix(z)
     params = z[layout.slices["params"]]

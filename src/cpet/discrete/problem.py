@@ -115,6 +115,8 @@ class DiscreteProblem:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        if not isinstance(self.name, str) or not self.name:
+            raise ProblemError(f"name: got {self.name!r}; give the problem a non-empty string name.")
         set_("states", _names(self.states, "x", "states"))
         set_("controls", _names(self.controls, "u", "controls"))
         if not self.states or not self.controls:

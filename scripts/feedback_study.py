@@ -47,6 +47,7 @@ def crane_spec():
             "model ±5 % and x(0)": dict(params={"a4": 0.05, "a6": 0.05}, x0={"x1": 0.1, "x2": 0.1}),
         },
         "x0_text": "x1(0), x2(0) ± 0.1",
+        "barrier": 100.0,   # λ of the constraint-aware loop (cpet.barrier), 1/s on the horizon T = 1
     }
 
 
@@ -117,7 +118,12 @@ def zero_check(sol, ctl, weights) -> dict:
             "nominal": nominal.summary(), "closed": closed.summary()}
 
 
-def figures(name, ctl, pert, run, out: Path) -> list[str]:
+def zero_guarded(guarded) -> float:
+    """max |Δx| of the constraint-aware loop with zero perturbation against the re-simulated optimum."""
+    return float(np.abs(fb.simulate(guarded.nominal, controller=guarded).x - fb.simulate(guarded.nominal).x).max())
+
+
+def figures(name, ctl, pert, run, out: Path, guarded=None) -> list[str]:
     """Open vs closed loop on the plant of one run (the worst open-loop terminal error)."""
     pb = pert.build(**run["params"])
     x0 = pb.x0.copy()
@@ -126,6 +132,8 @@ def figures(name, ctl, pert, run, out: Path) -> list[str]:
     runs = {"nominal": fb.simulate(ctl.nominal, ctl.nominal.solution.problem, points_per_unit=2000),
             "open loop": fb.simulate(ctl.nominal, pb, x0=x0, points_per_unit=2000),
             "closed loop": fb.simulate(ctl.nominal, pb, controller=ctl, x0=x0, points_per_unit=2000)}
+    if guarded is not None:
+        runs["constraint-aware"] = fb.simulate(ctl.nominal, pb, controller=guarded, x0=x0, points_per_unit=2000)
     shown = ", ".join(f"{k} = {v:.5g}" for k, v in run["params"].items())
     shown += "".join(f", Δ{s}(0) = {v:+.3g}" for s, v in run["dx0"].items())
     names = {"states": pb.states, "controls": pb.controls}
@@ -140,13 +148,18 @@ def study(name: str, n: int, seed: int, cache: Path, figdir: Path, client=None, 
     sol, info = optimal(name, spec, cache)
     start = time.process_time()
     ctl = fb.tvlqr(sol, **spec["weights"])
+    guarded = ctl.with_barrier(spec["barrier"]) if spec.get("barrier") else None
     out = {"solution": info, "weights": spec["weights_text"], "tvlqr_cpu_seconds": time.process_time() - start,
            "riccati_nfev": ctl.nfev, "zero_perturbation": zero_check(sol, ctl, spec["weights"]), "scenarios": {}, "figures": []}
+    if guarded is not None:
+        b = guarded.barrier
+        out["barrier"] = {"rate": b.rate, "filtered": dict(zip(b.names, b.degrees)), "unfiltered": list(b.unfiltered),
+                          "zero_perturbation_x": zero_guarded(guarded)}
     for i, (label, kw) in enumerate(spec["scenarios"].items()):
         plant = spec["plant"](sol.cost) if spec["plant"] else None
         pert = fb.Perturbations(spec["example"], plant=plant, **kw)
         start = time.process_time()
-        mc = fb.monte_carlo(sol, ctl, pert, n, seed + i, client=client)
+        mc = fb.monte_carlo(sol, ctl, pert, n, seed + i, client=client, guarded=guarded)
         rec = mc.to_dict()
         rec["wall_cpu_seconds"] = time.process_time() - start
         out["scenarios"][label] = rec
@@ -154,7 +167,7 @@ def study(name: str, n: int, seed: int, cache: Path, figdir: Path, client=None, 
         if i == len(spec["scenarios"]) - 1:
             ok = [r for r in mc.runs if r.get("error") is None]
             worst = max(ok, key=lambda r: r["open"]["terminal_error"])
-            out["figures"] += figures(name, ctl, pert, worst, figdir)
+            out["figures"] += figures(name, ctl, pert, worst, figdir, guarded)
             out["figures"].append(str(save_figures([distribution_figure(mc, f"{name}: {label}, {n} runs",
                                                                         f"{name}_distribution")], figdir)[0].relative_to(ROOT)))
     out["x0_text"] = spec["x0_text"]
@@ -190,6 +203,13 @@ def reading(results: dict) -> list[str]:
                        f"runs (median {_g(c['terminal_error']['median'])} vs {_g(o['terminal_error']['median'])}); it violates "
                        f"a constraint {often} than the open loop ({c['violated']} vs {o['violated']} runs), worst violation "
                        f"{_g(c['max_violation']['worst'])} vs {_g(o['max_violation']['worst'])}.")
+            if "guarded" in t:
+                g = t["guarded"]
+                out.append(f"  The constraint-aware closed loop: terminal error median {_g(g['terminal_error']['median'])}, "
+                           f"violation median {_g(g['max_violation']['median'])} and worst {_g(g['max_violation']['worst'])} "
+                           f"(closed loop {_g(c['max_violation']['median'])} and {_g(c['max_violation']['worst'])}, open loop "
+                           f"{_g(o['max_violation']['median'])} and {_g(o['max_violation']['worst'])}); {g['violated']} / {m} "
+                           f"runs violate.")
         if name in NOTES:
             out += ["", NOTES[name], ""]
         for label, rec in res["scenarios"].items():
@@ -203,6 +223,9 @@ def reading(results: dict) -> list[str]:
                                    f"runs that meet the floor have {key} ≤ {max(good):.4g}.")
         out.append("")
     return out
+
+
+LOOP_TITLES = {"open": "open loop", "closed": "closed loop", "guarded": "constraint-aware closed loop"}
 
 
 def markdown(results: dict, n: int, seed: int) -> str:
@@ -223,14 +246,18 @@ def markdown(results: dict, n: int, seed: int) -> str:
     lines += ["## Does the thesis' warning hold?", "",
               "Ch. 6.2: \"the constraints may not be satisfied with such a composite controller\".  Measured "
               "(runs with a violation > 1e-6, and the worst violation):", "",
-              "| problem | scenario | open loop: runs violating | closed loop: runs violating | open worst | closed worst |",
-              "|---|---|---|---|---|---|"]
+              "| problem | scenario | open loop: runs violating | closed loop: runs violating | constraint-aware: runs violating "
+              "| open worst | closed worst | constraint-aware worst |",
+              "|---|---|---|---|---|---|---|---|"]
     for name, res in results.items():
         for label, rec in res["scenarios"].items():
             t = rec["table"]
             m = t["runs"] - t["failed"]
+            g = t.get("guarded")
+            g_count, g_worst = (f"{g['violated']} / {m}", _g(g["max_violation"]["worst"])) if g else ("—", "—")
             lines.append(f"| {name} | {label} | {t['open']['violated']} / {m} | {t['closed']['violated']} / {m} "
-                         f"| {_g(t['open']['max_violation']['worst'])} | {_g(t['closed']['max_violation']['worst'])} |")
+                         f"| {g_count} | {_g(t['open']['max_violation']['worst'])} "
+                         f"| {_g(t['closed']['max_violation']['worst'])} | {g_worst} |")
     lines += ["", *reading(results), ""]
     for name, res in results.items():
         z, s = res["zero_perturbation"], res["solution"]
@@ -245,26 +272,39 @@ def markdown(results: dict, n: int, seed: int) -> str:
                      f"max |Δu| = {_g(z['closed_vs_nominal_u_rtol1e-12'])}" if "closed_vs_nominal_x_scaled" in z else "")
                   + f" (required < 1e-8).  The re-simulated optimum vs the Solution's RK4 step grid (the engine's "
                   f"discretization error, not the feedback's): {_g(z['nominal_vs_rk_grid_x'])}.", ""]
+        if "barrier" in res:
+            b = res["barrier"]
+            lines += [f"Constraint-aware closed loop: the same controller followed by `cpet.barrier.Barrier` with "
+                      f"λ = {b['rate']:g} (filtered constraints and their relative degrees: "
+                      + ", ".join(f"{k} ({v})" for k, v in b["filtered"].items())
+                      + (f"; not filtered: {', '.join(b['unfiltered'])}" if b["unfiltered"] else "")
+                      + f").  Zero perturbation: max |Δx| = {_g(b['zero_perturbation_x'])} against the re-simulated optimum.", ""]
         for label, rec in res["scenarios"].items():
             t = rec["table"]
+            loops = [lp for lp in ("open", "closed", "guarded") if lp in t]
+            blank = " |" * (len(loops) - 2)
             lines += [f"### {label}" + (f" ({res['x0_text']})" if "x(0)" in label else ""), "",
                       f"{t['runs']} runs, {t['failed']} failed, {rec['wall_cpu_seconds']:.0f} s CPU.", "",
-                      "| | open loop | closed loop |", "|---|---|---|"]
+                      "| | " + " | ".join(LOOP_TITLES[lp] for lp in loops) + " |", "|---" * (len(loops) + 1) + "|"]
             for metric, what in (("terminal_error", "terminal error"), ("max_violation", "constraint violation"),
                                  ("cost", "cost")):
                 for stat in ("median", "p95", "worst"):
-                    lines.append(f"| {what}, {stat} | {_g(t['open'][metric][stat])} | {_g(t['closed'][metric][stat])} |")
+                    lines.append(f"| {what}, {stat} | " + " | ".join(_g(t[lp][metric][stat]) for lp in loops) + " |")
             if name == "abort-landing":
                 alt = {loop: np.array([s["value"] - r[loop]["violations"]["altitude_floor"]
                                        for r in rec["runs"] if r.get("error") is None]) for loop in ("open", "closed")}
                 for stat, fn in (("median", np.median), ("worst", np.min)):
                     lines.append(f"| min altitude (ft), {stat} | {fn(alt['open']):.1f} | {fn(alt['closed']):.1f} |")
-            lines += [f"| runs violating a constraint (> 1e-6) | {t['open']['violated']} / {t['runs'] - t['failed']} "
-                      f"| {t['closed']['violated']} / {t['runs'] - t['failed']} |",
-                      "| runs violating, per constraint | " + ", ".join(f"{k}: {v}" for k, v in t["open"]["violated_by"].items())
-                      + " | " + ", ".join(f"{k}: {v}" for k, v in t["closed"]["violated_by"].items()) + " |",
-                      f"| closed loop smaller terminal error | | {t['closed_better_terminal']} / {t['runs'] - t['failed']} |",
-                      f"| closed loop violation ≤ open loop | | {t['closed_better_violation']} / {t['runs'] - t['failed']} |", ""]
+            m = t["runs"] - t["failed"]
+            lines += ["| runs violating a constraint (> 1e-6) | " + " | ".join(f"{t[lp]['violated']} / {m}" for lp in loops) + " |",
+                      "| runs violating, per constraint | "
+                      + " | ".join(", ".join(f"{k}: {v}" for k, v in t[lp]["violated_by"].items()) for lp in loops) + " |",
+                      f"| closed loop smaller terminal error | | {t['closed_better_terminal']} / {m} |{blank}",
+                      f"| closed loop violation ≤ open loop | | {t['closed_better_violation']} / {m} |{blank}"]
+            if "guarded" in t:
+                lines += [f"| constraint-aware smaller terminal error than open loop | | | {t['guarded_better_terminal']} / {m} |",
+                          f"| constraint-aware violation ≤ open loop | | | {t['guarded_better_violation']} / {m} |"]
+            lines += [""]
         lines += [f"![{f}]({Path(f).relative_to('docs')})" for f in res["figures"]] + [""]
     return "\n".join(lines)
 

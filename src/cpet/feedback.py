@@ -31,7 +31,7 @@ import inspect
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping
 
 import casadi as ca
@@ -39,6 +39,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import trace
+from .barrier import Barrier
 from .errors import ProblemError
 
 __all__ = ["Linearization", "Nominal", "TVLQR", "Trajectory", "tvlqr", "simulate",
@@ -191,6 +192,11 @@ class TVLQR:
     lower: np.ndarray
     upper: np.ndarray
     nfev: int = 0
+    barrier: Barrier | None = None
+
+    def with_barrier(self, rate: float) -> "TVLQR":
+        """The same controller followed by the safety filter ``cpet.barrier.Barrier`` of rate λ."""
+        return replace(self, barrier=Barrier.of(_problem(self.nominal.solution), rate))
 
     def P(self, t: float) -> np.ndarray:
         """The Riccati solution P(t) (n×n)."""
@@ -221,14 +227,20 @@ class TVLQR:
         P = 0.5 * (P + P.transpose(0, 2, 1))
         dx = np.asarray(X, dtype=float) - Xs
         v = np.einsum("kji,kjl,lk->ik", B, P, dx)          # Bᵀ P δx at every point
-        return np.clip(U - np.linalg.solve(self.R, v), self.lower[:, None], self.upper[:, None])
+        out = np.clip(U - np.linalg.solve(self.R, v), self.lower[:, None], self.upper[:, None])
+        if self.barrier is not None:
+            out = self.barrier.filter_many(ts, np.asarray(X, dtype=float), out, nom.solution.params, Xs, U)
+        return out
 
     def control(self, t: float, x, piece: int | None = None) -> np.ndarray:
         """The saturated composite control at (t, x)."""
         i = self.nominal.piece(t) if piece is None else piece
         _, _, _, u_of, xs = self.nominal.pieces[i]
         u = np.asarray(u_of(t), dtype=float) + self._gain(i, t) @ (np.asarray(x, dtype=float) - xs(t))
-        return np.clip(u, self.lower, self.upper)
+        u = np.clip(u, self.lower, self.upper)
+        if self.barrier is not None:
+            u = self.barrier.filter(t, x, u, self.nominal.solution.params, (xs(t), np.asarray(u_of(t), dtype=float)))
+        return u
 
 
 def tvlqr(solution, Q, R, Qf, *, rtol: float = 1e-8, atol: float = 1e-10, method: str = "DOP853",
@@ -458,6 +470,7 @@ class _Run:
     controller: TVLQR
     perturbations: Perturbations
     points_per_unit: int
+    guarded: TVLQR | None = None
 
     def __call__(self, index: int, draw: dict) -> dict:
         start = time.process_time()
@@ -469,7 +482,9 @@ class _Run:
                 if name not in pb.states:
                     raise ProblemError(f"perturbations.x0: {name!r} is not a state; states are {list(pb.states)}.")
                 x0[pb.states.index(name)] += dv
-            for key, ctl in (("open", None), ("closed", self.controller)):
+            loops = [("open", None), ("closed", self.controller)]
+            loops += [("guarded", self.guarded)] if self.guarded is not None else []
+            for key, ctl in loops:
                 row[key] = simulate(self.controller.nominal, pb, controller=ctl, x0=x0,
                                     points_per_unit=self.points_per_unit).summary()
             row["error"] = None
@@ -488,6 +503,12 @@ class MonteCarlo:
     perturbations: dict
     tol: float
 
+    @property
+    def loops(self) -> tuple:
+        """"open", "closed" and, when a guarded controller ran, "guarded"."""
+        guarded = any("guarded" in r for r in self.runs if r.get("error") is None)
+        return ("open", "closed", "guarded") if guarded else ("open", "closed")
+
     def values(self, loop: str, metric: str) -> np.ndarray:
         """``metric`` ("cost", "terminal_error", "max_violation") of every successful run."""
         return np.array([r[loop][metric] for r in self.runs if r.get("error") is None], dtype=float)
@@ -495,7 +516,7 @@ class MonteCarlo:
     def table(self) -> dict:
         """Medians, 95th percentiles and worst cases per loop; how often constraints are violated."""
         out = {}
-        for loop in ("open", "closed"):
+        for loop in self.loops:
             row = {}
             for m in ("cost", "terminal_error", "max_violation"):
                 v = self.values(loop, m)
@@ -514,6 +535,9 @@ class MonteCarlo:
         out["runs"], out["failed"] = len(self.runs), len(self.runs) - len(ok)
         out["closed_better_terminal"] = int(sum(r["closed"]["terminal_error"] < r["open"]["terminal_error"] for r in ok))
         out["closed_better_violation"] = int(sum(r["closed"]["max_violation"] <= r["open"]["max_violation"] for r in ok))
+        if "guarded" in self.loops:
+            out["guarded_better_violation"] = int(sum(r["guarded"]["max_violation"] <= r["open"]["max_violation"] for r in ok))
+            out["guarded_better_terminal"] = int(sum(r["guarded"]["terminal_error"] < r["open"]["terminal_error"] for r in ok))
         out["cpu_seconds"] = float(sum(r["cpu_seconds"] for r in self.runs))
         return out
 
@@ -527,7 +551,7 @@ def _stat(fn, v) -> float:
 
 
 def monte_carlo(solution, controller: TVLQR, perturbations: Perturbations, n: int, seed, *, client=None,
-                tol: float = 1e-6, points_per_unit: int = 10_000) -> MonteCarlo:
+                tol: float = 1e-6, points_per_unit: int = 10_000, guarded: TVLQR | None = None) -> MonteCarlo:
     """Open- and closed-loop runs of ``controller`` on ``n`` randomly perturbed plants.
 
     Parameters
@@ -548,6 +572,9 @@ def monte_carlo(solution, controller: TVLQR, perturbations: Perturbations, n: in
     tol : a run violates the constraints when its max violation exceeds ``tol``
         (the nominal re-simulation itself has a violation of ~1e-7 or less, as verify() reports).
     points_per_unit : dense points per unit scaled time of the constraint check.
+    guarded : TVLQR, optional
+        A second closed loop on the same plants, usually ``controller.with_barrier(rate)``
+        (the constraint-aware controller); its runs are recorded under "guarded".
 
     Returns
     -------
@@ -560,7 +587,9 @@ def monte_carlo(solution, controller: TVLQR, perturbations: Perturbations, n: in
         raise ValueError("perturbations: give a cpet.feedback.Perturbations(factory, params=..., x0=...).")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n: got {n!r}; give the number of runs, an integer ≥ 1.")
-    draws, task = perturbations.draw(int(n), seed), _Run(controller, perturbations, points_per_unit)
+    if guarded is not None and guarded.nominal is not controller.nominal:
+        raise ValueError("guarded: was built on another trajectory; use controller.with_barrier(rate).")
+    draws, task = perturbations.draw(int(n), seed), _Run(controller, perturbations, points_per_unit, guarded)
     if client is None:
         runs = [task(i, d) for i, d in enumerate(draws)]
     else:

@@ -12,7 +12,8 @@ CasADi examples):
 * Legendre–Gauss–Radau collocation of degree ``degree`` (3 by default, order 5),
   state continuity between elements, the cost integral by the collocation
   quadrature;
-* path constraints at every collocation point (and at t = 0); pure state
+* path constraints at every collocation point and at the start of every control
+  interval (with that interval's control: a mixed constraint jumps there); pure state
   bounds as bounds on the state variables at those points (the Radau end point
   of an element *is* the next element's start, so nothing is imposed twice);
 * the whole NLP in SX, IPOPT with the exact Hessian (CasADi's default),
@@ -67,7 +68,8 @@ def _teo() -> Spec:
         f=lambda t, x, u: ca.vertcat(x[1], -x[1] + u[0]),
         L=lambda t, x, u: x[0] ** 2 + x[1] ** 2 + 0.005 * u[0] ** 2,
         path=[lambda t, x, u: x[1] - 8 * (t - 0.5) ** 2 + 0.5],
-        u_bounds=(-20.0, 20.0), obj_scale=1.0, n_sub=10,
+        u_bounds=(-20.0, 20.0), obj_scale=1.0,
+        n_sub=40,   # verify() max violation: 10 -> 5.7e-6, 20 -> 1.6e-6, 40 -> 6.4e-7 (state constraint on an arc)
     )
 
 
@@ -102,7 +104,8 @@ def _rayleigh() -> Spec:
         f=lambda t, x, u: ca.vertcat(x[1], -x[0] + x[1] * (1.4 - 0.14 * x[1] ** 2) + 4 * u[0]),
         L=lambda t, x, u: u[0] ** 2 + x[0] ** 2,
         path=[lambda t, x, u: u[0] + x[0] / 6],
-        obj_scale=0.1, n_sub=10,
+        obj_scale=0.1,
+        n_sub=20,   # verify() max violation: 5 -> 1.3e-5, 10 -> 5.1e-6, 20 -> 3.9e-7
     )
 
 
@@ -174,8 +177,8 @@ def collocate(spec: Spec, p: int, n_sub: int | None = None, degree: int = 3, tol
     for k in range(p):
         Uk = var(f"U{k}", r, ulo, uhi, np.clip(spec.u_guess, ulo, uhi))
         U.append(Uk)
-        if g_f is not None and k == 0:
-            g.append(g_f(0.0, Xk, Uk))
+        if g_f is not None:   # at the interval's start, with its own control (u jumps there)
+            g.append(g_f(k * n_sub * h, Xk, Uk))
             lbg.extend([-np.inf] * len(spec.path))
             ubg.extend([0.0] * len(spec.path))
         for e in range(n_sub):

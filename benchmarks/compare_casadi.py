@@ -4,9 +4,12 @@ For each problem three rows, run alternately, ``--runs`` times (median
 reported), every run cold (cpet's in-memory structure cache cleared, CasADi's
 NLP rebuilt):
 
-* ``cpet`` — p equal intervals, piecewise-constant control, time scaling off:
+* ``cpet`` — p equal intervals, piecewise-constant control, time scaling off, the
+  example's own strategy:
   the same parameterization as the collocation baseline;
 * ``cpet (time scaling)`` — the example's own grid (switching times free);
+* ``cpet [penalty]``, ``cpet [transcription]`` — equal intervals as ``cpet``, with the
+  other two continuous-constraint strategies (where the problem has path constraints);
 * ``casadi`` — Radau collocation of the same parameterization
   (``casadi_collocation.py``), IPOPT with the exact Hessian.
 
@@ -40,6 +43,9 @@ from cpet.verify import verify  # noqa: E402
 
 # problem -> p used for every row (the example's p; robot: 10 equal intervals)
 PROBLEMS = {"teo": 20, "crane": 20, "rayleigh": 10, "robot-min-time": 10}
+# the other continuous-constraint strategies, also run on equal intervals (like for like)
+OTHER_STRATEGIES = {"teo": ("penalty", "transcription"), "crane": ("penalty", "transcription"),
+                    "rayleigh": ("penalty", "transcription")}
 
 
 def _cold() -> None:
@@ -53,14 +59,14 @@ def _cold() -> None:
         pass
 
 
-def run_cpet(name: str, p: int, time_scaling: bool) -> dict:
+def run_cpet(name: str, p: int, time_scaling: bool, strategy=None) -> dict:
     ex = examples.get(name)
     problem = ex.problem()
     base = ex.grid or ControlGrid(p=p)
     grid = ControlGrid(p=p, family="constant", time_scaling=time_scaling, steps=base.steps if base.p == p else None, scheme=base.scheme)
     _cold()
     start = time.perf_counter()
-    sol = solve(problem, grid, ex.strategy, ex.nlp, guess=ex.guess)
+    sol = solve(problem, grid, strategy or ex.strategy, ex.nlp, guess=ex.guess)
     wall = time.perf_counter() - start
     return {
         "build_seconds": sol.timing["build"],
@@ -111,13 +117,16 @@ def compare(names, runs: int) -> list[dict]:
         except Exception as exc:  # noqa: BLE001 - example not written yet: say so in the table
             rows.append({"problem": name, "method": "cpet", "p": p, "error": str(exc)})
             continue
-        results = {"cpet": [], "cpet (time scaling)": [], "casadi": []}
+        results = {"cpet": [], "cpet (time scaling)": [], "casadi": [],
+                   **{f"cpet [{s}]": [] for s in OTHER_STRATEGIES.get(name, ())}}
         for i in range(runs):
             for method in results:
                 if method == "cpet":
                     r = run_cpet(name, p, False)
                 elif method == "casadi":
                     r = run_casadi(name, p)
+                elif method.startswith("cpet ["):
+                    r = run_cpet(name, p, False, strategy=method[6:-1])
                 else:
                     r = run_cpet(name, p, True)
                 results[method].append(r)

@@ -56,16 +56,18 @@ def _compare(doc: dict) -> list[str]:
 
 def _verdict(rows: list[dict]) -> list[str]:
     """Per problem: like-for-like totals and objectives, as ratios computed from the rows."""
-    lines = ["Like for like (cpet without time scaling vs CasADi, same p):", ""]
+    lines = ["Like for like (cpet without time scaling, each strategy, vs CasADi, same p):", ""]
     by = {}
     for r in rows:
         if "error" not in r:
             by.setdefault(r["problem"], {})[r["method"]] = r
     for prob, d in by.items():
-        if "cpet" in d and "casadi" in d:
-            a, b = d["cpet"], d["casadi"]
+        b = d.get("casadi")
+        for method, a in d.items():
+            if b is None or not (method == "cpet" or method.startswith("cpet [")):
+                continue
             rel = (a["objective"] - b["objective"]) / abs(b["objective"])
-            lines.append(f"- {prob}: total time cpet/CasADi = {a['total_seconds'] / b['total_seconds']:.2f}; "
+            lines.append(f"- {prob}, {method} ({a['strategy']}): total time cpet/CasADi = {a['total_seconds'] / b['total_seconds']:.2f}; "
                          f"objective (cpet − CasADi)/|CasADi| = {rel:+.2e}; violations {a['max_violation']:.1e} / {b['max_violation']:.1e}.")
     return lines + [""]
 
@@ -101,6 +103,20 @@ def _scaling(doc: dict) -> list[str]:
     return out
 
 
+def _sweep(doc: dict) -> list[str]:
+    out = ["## Sweeps on Dask: 2 workers against 1", "",
+           "`python benchmarks/sweep_throughput.py --json benchmarks/results/sweep_throughput.json` (and "
+           "`--p 10 --steps 40 --json benchmarks/results/sweep_throughput_small.json` for small tasks): 16 lq points, "
+           "every worker compiled beforehand, cluster start-up excluded.", "",
+           "| task size | points | plain loop s | 1 worker s | 2 workers s | speedup 2 vs 1 | busy workers (Σ task s / wall) | Dask cost per task ms | load |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for d in doc:
+        out.append(f"| p = {d['p']}, {d['steps_per_interval']} steps/interval, {d['per_task_solve_s'] * 1e3:.0f} ms/task | {d['points']} | "
+                   f"{d['plain_loop_s']:.2f} | {d['dask_1_worker_s']:.2f} | {d['dask_2_workers_s']:.2f} | {d['speedup_2_vs_1']:.2f} | "
+                   f"{d['concurrency_2_workers']:.2f} | {d['dask_overhead_per_task_s'] * 1e3:.1f} | {d['load_average']:.1f} |")
+    return out + [""]
+
+
 def _discrete(doc: dict) -> list[str]:
     out = ["## Discrete evaluator, growth in M", "", "From `benchmarks/discrete_scaling.py` (another engineer's benchmark), as written:", "", "```json",
            json.dumps({k: v for k, v in doc.items() if k != "machine"}, indent=1)[:6000], "```", ""]
@@ -119,6 +135,9 @@ def main(argv=None) -> None:
         doc = _load(args.results, name)
         if doc is not None:
             lines += fn(doc)
+    sweeps = [d for d in (_load(args.results, n) for n in ("sweep_throughput.json", "sweep_throughput_small.json")) if d]
+    if sweeps:
+        lines += _sweep(sweeps)
     notes = _load(args.results, "notes.json")
     if notes:
         lines += ["## Notes", ""] + [f"- {n}" for n in notes.get("notes", [])] + [""]

@@ -148,8 +148,9 @@ class ContinuationStrategy(Strategy):
     False when finished) and ``tighten(state, ver)`` (after a violated one;
     return False when the budget is exhausted).  Violations between grid
     points raise the constraint margins instead (see Margins).  When two failed
-    NLP solves in a row leave the violation uncut, one outer step is a
-    least-violation phase (see ``least_violation``); a problem that stays
+    NLP solves in a row leave the violation uncut before any step verified
+    feasible (converged or not), one outer step is a least-violation phase (see
+    ``least_violation``); a problem that stays
     violated ends with status infeasible at the least violation reached (the
     iterate returned, its worst constraint and time named in the message).
     """
@@ -160,9 +161,10 @@ class ContinuationStrategy(Strategy):
     def run(self, run):
         state, z, best, retries = self.start(run), run.z0, None, 0
         least, stuck, phased = None, None, False   # least violation reached; last failed NLP's violation
+        seen_feasible = False                      # some step verified feasible: no least-violation phase
         for _ in range(self.max_outer):
             w = self.w(state)
-            if stuck is not None and stuck[1] and not phased:
+            if stuck is not None and stuck[1] and not (phased or seen_feasible):
                 phased = True
                 res, ver = least_violation(run, w, z)
                 run.record(**self.row(state, res), cost=ver["cost"], objective=res.f, violation=ver["max_violation"],
@@ -188,6 +190,7 @@ class ContinuationStrategy(Strategy):
                     return best[0], best[1], status, message + "; the last verified iterate is kept"
                 return res.z, w, status, message
             z = res.z
+            seen_feasible = seen_feasible or action in ("accept", "retry")
             if action == "retry" and retries < self.max_retries:
                 retries += 1
                 continue
@@ -237,7 +240,8 @@ def least_violation(run, w, z0):
     """The least-violation phase: minimize the constraint violation only, from ``z0``.
 
     When the NLP stalls on a violated point (two failed solves in a row that do
-    not cut the violation), the problem may admit no feasible control at all.
+    not cut the violation) and no step has verified feasible yet, the problem
+    may admit no feasible control at all.
     This phase minimizes
 
         V = Σ_i ∫_0^1 max{0, g_i}² ds + Σ_j (violation of terminal/canonical constraint j)²

@@ -182,7 +182,12 @@ NOTES = {
     "crane": "The crane's optimum rides the bound x5 = −1 for about its first half (problems.md).  In open loop "
              "ẋ5 = 9 u2 does not depend on a4, a6, so x5 keeps its bound exactly and the open-loop violations are all "
              "x4 ≤ 2.5 (x4 must reach 2.5 at T); the feedback moves u2 to correct the other states and so pushes x5 "
-             "slightly past −1 (x5_lower above): the composite controller violates *more often* but by far less.",
+             "slightly past −1 (x5_lower above): the composite controller violates *more often* but by far less.  "
+             "The constraint-aware loop (cpet.barrier, λ = 100) keeps ġ + λg ≤ max(0, ġ* + λg*) for each bound, so it "
+             "reproduces the optimum at zero perturbation and cuts the worst violation 6-14x below the plain closed "
+             "loop with the same terminal error; what it leaves comes from the optimum itself, which arrives at "
+             "x5 = −1 at a switching time (t = 0.6) and at x4 = 2.5 at T with a nonzero rate: there the nominal's own "
+             "condition value is the slack, and a perturbed run that leads the nominal crosses the bound by up to 5e-4.",
     "abort-landing": "The constraint judged is the maxmin's own floor h(t) ≥ δ* (δ* the nominal minimum altitude): "
                      "a stronger downburst (k > 1) pushes any controller below it, so in both loops the runs that violate "
                      "are those with k above about 1 (see the thresholds below); the feedback raises the worst "

@@ -31,6 +31,7 @@ def run_one(name: str, strategy: str) -> dict:
         "thesis_value": rec["thesis_value"],
         "reference_value": rec["reference_value"],
         "success": sol.success,
+        "message": sol.message,
         "max_violation": sol.max_violation,
         "terminal_error": sol.terminal_error,
         "outer_steps": len(sol.outer),
@@ -53,13 +54,13 @@ def markdown(rows: list[dict]) -> str:
         "start from the equal-interval solution and that solution itself (all times included); SLSQP;",
         "verify() on 10⁴ points per unit s.  Outer steps and NLP iterations are those of the kept solve.",
         "",
-        "| example | strategy | value | thesis | equal-interval ref. | success | max violation | outer | NLP it. | gradients | s (wall) | s (CPU) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| example | strategy | value | thesis | equal-interval ref. | success | max violation | terminal error | outer | NLP it. | gradients | s (wall) | s (CPU) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['example']} | {r['strategy']} | {r['value']:.9g} | {r['thesis_value']:.9g} | {r['reference_value']:.7g} | "
-            f"{'yes' if r['success'] else 'no'} | {r['max_violation']:.2e} | {r['outer_steps']} | {r['nlp_iterations']} | "
+            f"{'yes' if r['success'] else 'no'} | {r['max_violation']:.2e} | {r['terminal_error']:.2e} | {r['outer_steps']} | {r['nlp_iterations']} | "
             f"{r['gradient_calls']} | {r['seconds']:.1f} | {r['cpu_seconds']:.1f} |"
         )
     return "\n".join(lines) + "\n"
@@ -71,7 +72,11 @@ def main() -> None:
     ap.add_argument("--markdown", default="docs/strategies.md")
     ap.add_argument("--examples", default=",".join(EXAMPLES))
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
+    ap.add_argument("--from-json", default=None, help="rewrite the markdown from a JSON file of an earlier run (no solves)")
     args = ap.parse_args()
+    if args.from_json:
+        Path(args.markdown).write_text(markdown(json.loads(Path(args.from_json).read_text())))
+        return
     rows = []
     for name in args.examples.split(","):
         for strategy in args.strategies.split(","):

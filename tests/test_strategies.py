@@ -50,3 +50,25 @@ def test_infeasible_problem_is_reported_not_solved():
     sol = cpet.solve(pb, ControlGrid(p=4), strategy=cpet.Penalty(max_outer=4))
     assert not sol.success and sol.status is cpet.Status.INFEASIBLE
     assert "x_above_2" in sol.message
+
+
+def test_transcription_keeps_gamma_for_a_violation_that_is_the_terminal_residual():
+    """Crane: x4(1) = 2.5 is the target and the bound; x4_upper's violation at t = T equal to
+    the terminal residual x4(T) − 2.5 is not cured by a smaller γ, so only other violations tighten."""
+    import numpy as np
+
+    from cpet.strategies.base import Margins
+
+    tr = cpet.Transcription()
+    tr._margins = Margins(get("crane").problem(), offset=5)
+    names = ["x4_upper", "x4_lower", "x5_upper", "x5_lower"]
+    state = {"eps": 1e-4, "gammas": np.full(4, 2.5e-5)}
+    ver = {"T": 1.0, "terminal_errors": {"x4": 2e-6, "x5": -1e-7},
+           "constraints": {n: {"max": -1.0, "t": 0.0} for n in names}}
+    ver["constraints"]["x4_upper"] = {"max": 2e-6, "t": 1.0}
+    assert tr.tighten(state, ver)
+    assert np.all(state["gammas"] == 2.5e-5)                      # only the terminal residual: γ kept
+    ver["constraints"]["x5_lower"] = {"max": 3e-6, "t": 0.4}      # an interior violation: its γ tightens
+    ver["constraints"]["x4_upper"] = {"max": 5e-6, "t": 1.0}      # larger than the residual: tightens too
+    tr.tighten(state, ver)
+    assert state["gammas"].tolist() == [2.5e-6, 2.5e-5, 2.5e-5, 2.5e-6]

@@ -77,7 +77,24 @@ class Transcription(ContinuationStrategy):
         return True
 
     def tighten(self, state, ver) -> bool:
-        """γ_i ← γ_i/10 for the constraints verify() found violated (all if none is named)."""
-        violated = [i for i, name in enumerate(self._margins.names) if ver["constraints"].get(name, {}).get("max", 0) > 0]
-        state["gammas"][violated if violated else slice(None)] /= 10.0
+        """γ_i ← γ_i/10 for the constraints verify() found violated, except a violation γ cannot cure.
+
+        When a terminal target sits on a state bound (crane: x4(1) = 2.5 with x4 ≤ 2.5), the
+        bound's worst violation is at t = T and equals the terminal residual x4(T) − 2.5 of an
+        NLP stopped before its equality constraints converged.  A smaller γ cannot reduce it (it
+        only forces the state off the bound *before* T and makes the NLP harder: on the
+        time-scaled crane γ fell to 2.5e-14 and the cost rose from 5.15e-3 to 7.8e-3).  Such a
+        constraint keeps its γ; when no violated constraint is left (only terminal residuals),
+        no γ changes and the next outer step resumes the NLP from the current iterate.
+        """
+        terminal = max((abs(e) for e in ver.get("terminal_errors", {}).values()), default=0.0)
+        T = ver.get("T", np.nan)
+        violated = []
+        for i, name in enumerate(self._margins.names):
+            c = ver["constraints"].get(name, {})
+            v = c.get("max", 0)
+            at_end = abs(c.get("t", np.nan) - T) <= 1e-9 * max(1.0, abs(T))
+            if v > 0 and not (at_end and v <= terminal * (1 + 1e-6) + 1e-15):
+                violated.append(i)
+        state["gammas"][violated] /= 10.0
         return bool(np.min(state["gammas"]) >= self.gamma_min)

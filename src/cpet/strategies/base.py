@@ -215,6 +215,9 @@ class ContinuationStrategy(Strategy):
         if best is not None:
             return best
         z, w, ver = least if least is not None else (res.z, w, ver)
+        if ver["max_violation"] <= run.tol:   # e.g. the least-violation phase's point, never solved optimally
+            return z, w, Status.MAX_ITER, (f"verified feasible (max violation {ver['max_violation']:.2e}), but the "
+                                           f"outer budget ended after {len(run.rows)} steps before an optimal solve")
         name, v, t = worst_constraint(ver)
         return z, w, Status.INFEASIBLE, (f"{name} still violated by {v:.3g} at t = {t:.6g} after {len(run.rows)} outer "
                                          "steps (the least violation reached)")

@@ -73,6 +73,8 @@ def main() -> None:
     ap.add_argument("--examples", default=",".join(EXAMPLES))
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
     ap.add_argument("--from-json", default=None, help="rewrite the markdown from a JSON file of an earlier run (no solves)")
+    ap.add_argument("--update", action="store_true",
+                    help="rerun only --examples × --strategies and replace those rows of the existing --json")
     args = ap.parse_args()
     if args.from_json:
         Path(args.markdown).write_text(markdown(json.loads(Path(args.from_json).read_text())))
@@ -82,6 +84,10 @@ def main() -> None:
         for strategy in args.strategies.split(","):
             rows.append(run_one(name, strategy))
             print(json.dumps(rows[-1]), flush=True)
+    if args.update and Path(args.json).exists():
+        fresh = {(r["example"], r["strategy"]): r for r in rows}
+        old = json.loads(Path(args.json).read_text())
+        rows = [fresh.pop((r["example"], r["strategy"]), r) for r in old] + list(fresh.values())
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(rows, indent=1))
     Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)

@@ -301,6 +301,26 @@ def classify(run, res, ver) -> str:
     return "violated"
 
 
+def curable_violations(ver: dict, names) -> list[int]:
+    """Indices of the constraints ``names`` that verify() found violated, except terminal residuals.
+
+    When a terminal target sits on a state bound (crane: x4(1) = 2.5 with x4 ≤ 2.5) and the NLP
+    stopped before its equality constraints converged, the bound's worst violation is at t = T
+    and equals the terminal residual; a heavier penalty (γ) cannot cure it, it only forces the
+    state off the bound *before* T and makes the NLP harder.  Such constraints are left out.
+    """
+    terminal = max((abs(e) for e in ver.get("terminal_errors", {}).values()), default=0.0)
+    T = ver.get("T", np.nan)
+    out = []
+    for i, name in enumerate(names):
+        c = ver["constraints"].get(name, {})
+        v = c.get("max", 0)
+        at_end = abs(c.get("t", np.nan) - T) <= 1e-9 * max(1.0, abs(T))
+        if v > 0 and not (at_end and v <= terminal * (1 + 1e-6) + 1e-15):
+            out.append(i)
+    return out
+
+
 def worst_constraint(ver: dict) -> tuple[str, float, float]:
     """(name, violation, t) of the most violated item in a verify() report."""
     items = [(name, c["max"], c["t"]) for name, c in ver.get("constraints", {}).items()]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContinuationStrategy, Margins, base_functionals, budget, number
+from .base import ContinuationStrategy, Margins, base_functionals, budget, curable_violations, number
 from .smoothing import smoothed
 
 __all__ = ["Penalty"]
@@ -74,5 +74,8 @@ class Penalty(ContinuationStrategy):
         return True
 
     def tighten(self, state, ver) -> bool:
-        state["gamma"] *= 10.0
+        """γ ← 10γ (Algorithm 4.1), unless the only violations are terminal residuals
+        (``base.curable_violations``): then the next step resumes the NLP with the same γ."""
+        if curable_violations(ver, self._margins.names):
+            state["gamma"] *= 10.0
         return state["gamma"] <= self.gamma_max

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContinuationStrategy, Margins, base_functionals, budget, number
+from .base import ContinuationStrategy, Margins, base_functionals, budget, curable_violations, number
 from .smoothing import smoothed
 
 __all__ = ["Transcription"]
@@ -87,14 +87,6 @@ class Transcription(ContinuationStrategy):
         constraint keeps its γ; when no violated constraint is left (only terminal residuals),
         no γ changes and the next outer step resumes the NLP from the current iterate.
         """
-        terminal = max((abs(e) for e in ver.get("terminal_errors", {}).values()), default=0.0)
-        T = ver.get("T", np.nan)
-        violated = []
-        for i, name in enumerate(self._margins.names):
-            c = ver["constraints"].get(name, {})
-            v = c.get("max", 0)
-            at_end = abs(c.get("t", np.nan) - T) <= 1e-9 * max(1.0, abs(T))
-            if v > 0 and not (at_end and v <= terminal * (1 + 1e-6) + 1e-15):
-                violated.append(i)
+        violated = curable_violations(ver, self._margins.names)
         state["gammas"][violated] /= 10.0
         return bool(np.min(state["gammas"]) >= self.gamma_min)

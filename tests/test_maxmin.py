@@ -38,6 +38,19 @@ def test_epigraph_agrees_with_bisection_on_tube():
     assert e.cost == pytest.approx(b.cost, rel=1e-3)             # the issue's agreement tolerance
 
 
+def test_bisection_tube_eps_shrink_and_witness():
+    """Retries at smaller ε (eps_shrink) and the min-clearance witness keep the analytic δ* = 0.5."""
+    st = ViolationAvoidance(delta1=0.0, delta2=0.2, c0=0.2, rtol=1e-5, eps_shrink=0.1)
+    sol = bisection(tube(), ControlGrid(p=4), st, guess=0.0)
+    assert sol.success, sol.message
+    assert sol.cost == pytest.approx(0.5, rel=1e-4)            # analytic δ* = 0.5 (tube docstring), rtol 1e-5
+    assert sol.max_violation <= 1e-6
+    assert all("min_clearance" in r for r in sol.outer)
+    assert max(r["min_clearance"] for r in sol.outer if r["hard_violation"] <= 1e-6) <= 0.5 + 1e-6   # nothing beats δ*
+    with pytest.raises(ProblemError, match="eps_shrink"):
+        ViolationAvoidance(eps_shrink=1.5)
+
+
 def test_psi_is_counted_against_reported_delta():
     sol = bisection(tube(), ControlGrid(p=4), ViolationAvoidance(delta1=0.0, delta2=0.2, c0=0.2, rtol=1e-5), guess=0.0)
     rep = sol.extra["maxmin"]
@@ -75,8 +88,9 @@ def test_errors():
 @pytest.mark.slow
 @pytest.mark.parametrize("name, floor", [("robot-one-obstacle", 0.49539), ("robot-two-obstacles", 0.0996),
                                          pytest.param("abort-landing", 492.0 * (1 - 2e-3), marks=pytest.mark.xfail(
-                                             reason="measured 437.5 ft at p = 20 (bisection; epigraph 455.6): the "
-                                                    "auxiliary SLSQP solves stall, see the issue-5 report"))])
+                                             reason="measured 437.5 ft at p = 20 (bisection; epigraph 455.6): trials with "
+                                                    "Ψ = 0 count as unattained because the DOP853 re-simulated "
+                                                    "γ(tf) misses TOL by 1e-4..6e-4 (RK4 mismatch), docs/maxmin.md"))])
 def test_reproductions(name, floor):
     """Thesis values (problems.md): 0.49539, 0.0996, 492 ft (rounded in the thesis; 0.2 % allowed)."""
     from cpet.examples import get

@@ -145,6 +145,13 @@ class ViolationAvoidance(Strategy):
         ε = clip(eps_factor·(δ2 − δ1), eps_min, eps0).  **Choice**: ε shrinks with the
         bracket; a fixed ε biases the root low by up to about ε (near the root the
         minimizer of ∫L_ε may trade a slight violation for a shorter contact).
+    eps_shrink : if > 0, a trial with Ψ(δ) > 0 is solved again with ε ← eps_shrink·ε (down to
+        eps_min, continuing from the last solution) while each retry at least halves Ψ.  Off by
+        default.  With ε larger than the margin δ* − δ, L_ε(δ − g) cannot vanish and the minimizer
+        of (3.16) may trade a slight violation for a shorter contact (a false "not attained" that
+        caps every later δ).  Measured on robot-one-obstacle, p = 80, min-time start: it did not
+        help there (Ψ(0.4) = 3.168e-2 at ε = 0.05, 3.166e-2 at ε = 0.005: a local minimum of
+        (3.16), not the smoothing bias) and cost 3 more solves.
     psi_tol : Ψ(δ) ≤ psi_tol counts as Ψ(δ) = 0 (Ψ is a dense-grid maximum in floating point).
     hard_eps, hard_gamma : transcription ∫ L_ε(g) ds ≤ γ of the problem's own path constraints.
     max_steps : budget of auxiliary solves.
@@ -159,7 +166,7 @@ class ViolationAvoidance(Strategy):
     name = "violation-avoidance"
 
     def __init__(self, delta1=0.0, delta2=None, c0=None, rtol=1e-4, atol=1e-9, eps0=None, eps_factor=0.25,
-                 eps_min=None, psi_tol=1e-7, hard_eps=1e-4, hard_gamma=1e-7, max_steps=60, measure="s"):
+                 eps_min=None, psi_tol=1e-7, hard_eps=1e-4, hard_gamma=1e-7, max_steps=60, measure="s", eps_shrink=0.0):
         self.delta1 = float(delta1)
         self.delta2 = float(self.delta1 + 1.0 if delta2 is None else delta2)
         if not self.delta2 > self.delta1:
@@ -174,6 +181,9 @@ class ViolationAvoidance(Strategy):
         if measure not in ("s", "t"):
             raise ProblemError(f"ViolationAvoidance.measure: got {measure!r}; use 's' (∫ ds, (3.16)) or 't' (∫ dt).")
         self.measure = measure
+        self.eps_shrink = float(eps_shrink)
+        if not 0.0 <= self.eps_shrink < 1.0:
+            raise ProblemError(f"ViolationAvoidance.eps_shrink: got {eps_shrink}; give a factor in [0, 1) (0 disables).")
 
     def functionals(self, layout):
         pb = layout.problem
@@ -197,11 +207,19 @@ class ViolationAvoidance(Strategy):
         """(Ψ(δ), hard violation) of one re-simulated auxiliary solution."""
         if not ver.get("ok", True):
             return np.inf, np.inf
-        shortfall = [delta + ver["constraints"][n]["max"] for n in self._clear]   # δ − min g_i
-        return float(max(0.0, *shortfall)), hard_violation(ver, self._clear, self._problem)
+        return float(max(0.0, delta - self.achieved(ver))), hard_violation(ver, self._clear, self._problem)
 
-    def _step(self, run, delta, lo, hi, z_start, phase):
-        eps = float(np.clip(self.eps_factor * (hi - lo), self.eps_min, self.eps0)) if np.isfinite(hi) else self.eps0
+    def achieved(self, ver: dict) -> float:
+        """min_i min_t g_i of one re-simulated auxiliary solution (dense grid); −inf if it failed."""
+        if not ver.get("ok", True):
+            return -np.inf
+        return float(min(-ver["constraints"][n]["max"] for n in self._clear))
+
+    def _eps(self, lo, hi):
+        return float(np.clip(self.eps_factor * (hi - lo), self.eps_min, self.eps0)) if np.isfinite(hi) else self.eps0
+
+    def _step(self, run, delta, lo, hi, z_start, phase, eps=None):
+        eps = self._eps(lo, hi) if eps is None else float(eps)
         w = np.concatenate([[delta, eps], np.full(self._hard, self.hard_gamma)])
         res = run.solve_nlp(w, z_start)
         ver = run.verify(res.z)
@@ -215,25 +233,41 @@ class ViolationAvoidance(Strategy):
             psi, hard = self.psi(ver, delta)
         attained = psi <= self.psi_tol and hard <= run.tol
         run.record(delta=float(delta), psi=psi, eps=eps, cost=float(res.f), objective=float(res.f), hard_violation=hard,
-                   violation=max(psi, hard), nit=res.nit, nlp_status=res.status, phase=phase, attained=bool(attained))
+                   violation=max(psi, hard), nit=res.nit, nlp_status=res.status, phase=phase, attained=bool(attained),
+                   min_clearance=self.achieved(ver))
         if res.status == "interrupted":
             raise KeyboardInterrupt
         return attained, res, w
 
     def _trial(self, run, delta, lo, hi, best, last, phase):
-        """Ψ at δ from the δ1 solution; if not attained, once more from the last iterate."""
+        """Ψ at δ from the δ1 solution; if not attained, once more from the last iterate, then
+        with smaller ε (``eps_shrink``) from the better of the two."""
         ok, res, w = self._step(run, delta, lo, hi, best[0], phase)
+        row = run.rows[-1]
         if not ok and last is not None and not np.array_equal(last, best[0]):
             ok2, res2, w2 = self._step(run, delta, lo, hi, last, phase + "-retry")
-            if ok2 or run.rows[-1]["violation"] < run.rows[-2]["violation"]:
-                ok, res, w = ok2, res2, w2
-        witness = delta - run.rows[-1]["psi"] if run.rows[-1]["hard_violation"] <= run.tol else -np.inf
+            if ok2 or run.rows[-1]["violation"] < row["violation"]:
+                ok, res, w, row = ok2, res2, w2, run.rows[-1]
+        eps = row["eps"]
+        while not ok and self.eps_shrink > 0 and eps > self.eps_min and len(run.rows) < self.max_steps:
+            eps = max(self.eps_shrink * eps, self.eps_min)
+            ok2, res2, w2 = self._step(run, delta, lo, hi, res.z, phase + "-eps", eps=eps)
+            new = run.rows[-1]
+            better = ok2 or new["violation"] < row["violation"]
+            if better:
+                ok, res, w, old_psi, row = ok2, res2, w2, row["psi"], new
+            if not ok and (not better or new["psi"] > 0.5 * old_psi):
+                break                                   # no progress: δ looks beyond reach
+        witness = row["min_clearance"] if row["hard_violation"] <= run.tol else -np.inf
         return ok, res, w, witness
 
     def run(self, run):
-        """Algorithm 3.1.  **Choice**: a failed trial whose solution still has min g_i above δ1
-        raises δ1 to that value (the solution witnesses it); a failed trial is retried once
-        from the last iterate before it counts as Ψ(δ) > 0."""
+        """Algorithm 3.1.  **Choices**: a trial's solution whose min g_i (dense grid) lies above δ1
+        raises δ1 to that value, attained or not (the solution witnesses it; an attained
+        auxiliary solution of (3.16) has g_i ≥ δ + ε where L_ε vanishes); if that lifts δ1 to or
+        above δ2, the earlier Ψ(δ2) > 0 was a false "not attained" (a local minimum of (3.16) or
+        the hard constraints missed) and bracketing resumes from δ1.  A failed trial is retried
+        once from the last iterate before it counts as Ψ(δ) > 0."""
         lo, hi = self.delta1, np.inf
         ok, res, w = self._step(run, lo, lo, hi, run.z0, "start")
         if not ok:
@@ -258,10 +292,13 @@ class ViolationAvoidance(Strategy):
                 lo, best = delta, (res.z, w)
             else:
                 hi = delta
-                if witness > lo + self.psi_tol:
-                    lo, best = witness - self.psi_tol, (res.z, np.concatenate([[witness - self.psi_tol], w[1:]]))
+            if witness - self.psi_tol > lo:
+                lo = witness - self.psi_tol
+                best = (res.z, np.concatenate([[lo], w[1:]]))
+            if lo >= hi:                                   # the failed δ2 is witnessed: resume bracketing
+                hi = np.inf
             run.best = best
-            trial = delta + self.c0 if ok else trial          # Step 2: δ2 + c0 while Ψ(δ2) = 0
+            trial = lo + self.c0 if ok or not np.isfinite(hi) else trial   # Step 2: δ2 + c0 while Ψ(δ2) = 0
         self.bracket = (lo, hi)
         if not np.isfinite(hi) or hi - lo >= self.rtol * abs(lo) + self.atol:
             return best[0], best[1], Status.MAX_ITER, f"step budget {self.max_steps} used; δ ∈ [{lo:.6g}, {hi:.6g}]"

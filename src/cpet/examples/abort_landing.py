@@ -133,14 +133,15 @@ def starts(rate: bool):
     return [("alpha=alpha0", ALPHA0), ("alpha=12deg", 12 * DEG), ("alpha=15deg", 15 * DEG)]
 
 
-def runner(example, p=None, strategy=None, nlp=None, **kw):
-    """Several starts of the bisection; the epigraph form from the best start and warm from it."""
+def runner(example, p=None, strategy=None, nlp=None, n_starts=None, **kw):
+    """Several starts of the bisection (the first ``n_starts`` of ``starts``, default all); the
+    epigraph form from the best start and warm from it."""
     t_wall = time.perf_counter()
     mm = example.problem(**kw)
     grid = ControlGrid(p=p or example.grid.p)
     nlp = nlp or "slsqp"
     best, runs = None, []
-    for label, g in starts(example.name.endswith("rate")):
+    for label, g in starts(example.name.endswith("rate"))[:n_starts]:
         t0 = time.process_time()
         b = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0), nlp, guess=g, tol=TOL)
         runs.append({"guess": label, "bisection": b.cost, "status": b.status.name, "max_violation": b.max_violation,

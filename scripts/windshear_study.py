@@ -42,14 +42,18 @@ def table(doc) -> str:
              "| success | max violation | CPU s |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['k']} | {r['min_altitude_ft']:.2f} | {_f(r['t_min'])} | {_f(r['epigraph_ft'])} | "
-                     f"{_f(r.get('epigraph_warm_ft'))} | {600 - r['min_altitude_ft']:.2f} | {r['success']} | "
+        cold, warm = _f(r["epigraph_ft"]), _f(r.get("epigraph_warm_ft"))
+        cold += f" ({r['epigraph_status']})" if r.get("epigraph_status") not in (None, "SUCCESS") else ""
+        warm += f" ({r['epigraph_warm_status']})" if r.get("epigraph_warm_status") not in (None, "SUCCESS") else ""
+        lines.append(f"| {r['k']} | {r['min_altitude_ft']:.2f} | {_f(r['t_min'])} | {cold} | "
+                     f"{warm} | {600 - r['min_altitude_ft']:.2f} | {r['success']} | "
                      f"{r['max_violation']:.1e} | {r['cpu_seconds']:.0f} |")
     lines += ["", "Per start (bisection δ in ft, status):", ""]
     for r in rows:
         lines.append(f"- k = {r['k']}: " + ", ".join(f"{s['guess']}: {s['bisection']:.2f} ({s['status']})"
                                                       for s in r.get("starts", [])))
-    lines += ["", f"Example `{doc['example']}`, p = {rows[0]['p'] if rows else '?'}; thesis (k = 1): 492 ft; "
+    lines += ["", f"Example `{doc['example']}`, p = {rows[0]['p'] if rows else '?'}{'; ' + doc['code'] if doc.get('code') else ''}. "
+              "Epigraph columns without a status in brackets are SUCCESS or were not recorded (older runs).  Thesis (k = 1): 492 ft; "
               "independent collocation (problems.md, k = 1): α model 491.13 / 491.92 ft, α̇ model 492.93 / 491.63 ft "
               "(N = 200 / 400)."]
     return "\n".join(lines) + "\n"
@@ -65,6 +69,7 @@ def main(argv=None) -> int:
     ap.add_argument("--markdown", default=None)
     ap.add_argument("--figures", default=None)
     ap.add_argument("--from-json", default=None)
+    ap.add_argument("--code", default="", help="a label of the code version, printed under the table")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -74,7 +79,7 @@ def main(argv=None) -> int:
         from cpet.examples import get
 
         ex, rows = get(args.example), []
-        doc = {"example": args.example, "rows": rows}
+        doc = {"example": args.example, "rows": rows, "code": args.code}
         for k in args.k:
             cpu = time.process_time()
             opts = {} if args.starts is None else {"n_starts": args.starts}
@@ -83,6 +88,8 @@ def main(argv=None) -> int:
                          "success": rec["success"], "max_violation": rec["max_violation"],
                          "epigraph_ft": rec["extra"].get("epigraph_same_start"),
                          "epigraph_warm_ft": rec["extra"].get("epigraph_warm"), "p": rec["p"],
+                         "epigraph_status": rec["extra"].get("epigraph_status"),
+                         "epigraph_warm_status": rec["extra"].get("epigraph_warm_status"),
                          "starts": rec["extra"].get("starts", []), "cpu_seconds": time.process_time() - cpu})
             (out / "windshear_study.json").write_text(json.dumps(doc, indent=1))
             if args.figures and k == 1.0:

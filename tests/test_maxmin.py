@@ -88,7 +88,7 @@ def test_errors():
 @pytest.mark.slow
 @pytest.mark.parametrize("name, floor", [("robot-one-obstacle", 0.49539), ("robot-two-obstacles", 0.0996),
                                          pytest.param("abort-landing", 492.0 * (1 - 2e-3), marks=pytest.mark.xfail(
-                                             reason="measured 437.5 ft at p = 20 (bisection; epigraph 455.6): trials with "
+                                             reason="measured 437.5 ft, 488.0 ft with the witness fix (p = 20): trials with "
                                                     "Ψ = 0 count as unattained because the DOP853 re-simulated "
                                                     "γ(tf) misses TOL by 1e-4..6e-4 (RK4 mismatch), docs/maxmin.md"))])
 def test_reproductions(name, floor):

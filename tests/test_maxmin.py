@@ -98,3 +98,25 @@ def test_reproductions(name, floor):
     rec, sol = get(name).reproduce()
     assert rec["value"] >= floor
     assert rec["max_violation"] <= 1e-6
+
+
+def quartic_tube():
+    """The tube with a third constraint through a quartic integral: z' = x⁴, z(2) = 2/5.  On the
+    centre path x = t/2, z(2) = ∫₀² (t/2)⁴ dt = 2/5 exactly, so δ* = 0.5 still (analytic).  One RK4
+    step per interval (h = 0.5) integrates x⁴ with Simpson's error h⁵/2880 · 1.5 per step: about
+    6.5e-5 at t = 2, so the RK grid's z(2) = 2/5 misses the true z(2) = 2/5 by far more than tol."""
+    pb = Problem(states=["x", "z"], controls=["u"], dynamics=lambda t, x, u, p: [u[0], x[0] ** 4], x0=[0.0, 0.0],
+                 T=2.0, control_bounds=(-1.0, 1.0), terminal={"x": 1.0, "z": 0.4}, name="quartic-tube")
+    w = lambda t: 1.0 - 0.25 * t  # noqa: E731
+    return MaxMin(pb, [Clearance("lower", lambda t, x, u, p: x[0] - (0.5 * t - w(t))),
+                       Clearance("upper", lambda t, x, u, p: (0.5 * t + w(t)) - x[0])], delta_bounds=(-5, 5))
+
+
+def test_terminal_defect_correction_on_a_coarse_rk_grid():
+    grid = ControlGrid(p=4, steps=1)
+    # guess u = 0.4 (u = 0 would zero the Jacobian of z(2) = ∫x⁴)
+    sol = bisection(quartic_tube(), grid, ViolationAvoidance(delta1=0.0, delta2=0.2, c0=0.2, rtol=1e-5), guess=0.4)
+    assert sol.success, sol.message
+    assert sol.cost == pytest.approx(0.5, rel=1e-4)            # analytic δ* = 0.5 (quartic_tube docstring)
+    assert abs(sol.verification["terminal_errors"]["z"]) <= 1e-6      # the true z(2), re-simulated by DOP853
+    assert abs(sol.x[1, -1] - 0.4) > 1e-5                      # ... while the RK grid's z(2) was moved off 2/5

@@ -227,6 +227,7 @@ class ViolationAvoidance(Strategy):
         for _ in range(3):          # SLSQP may stop with the hard constraints met only to ~1e-4: resume
             if hard <= run.tol or res.status in ("interrupted", "numerical"):
                 break
+            correct_terminal_targets(run, res.z, w, ver)
             more = run.solve_nlp(w, res.z)
             more.nit += res.nit
             res, ver = more, run.verify(more.z)
@@ -303,6 +304,31 @@ class ViolationAvoidance(Strategy):
         if not np.isfinite(hi) or hi - lo >= self.rtol * abs(lo) + self.atol:
             return best[0], best[1], Status.MAX_ITER, f"step budget {self.max_steps} used; δ ∈ [{lo:.6g}, {hi:.6g}]"
         return best[0], best[1], Status.SUCCESS, f"largest root of Ψ in [{lo:.8g}, {hi:.8g}] after {len(run.rows)} steps"
+
+
+def correct_terminal_targets(run, z, w, ver) -> bool:
+    """Defect correction of the terminal equalities for the RK grid's discretization error.
+
+    When the NLP meets x_j(T) = target_j on its fixed-step RK grid (to tol/10) but the
+    dense-grid re-simulation (verify(), DOP853) misses it by r_j > tol, the NLP's target is
+    shifted to target − r_j (the targets are data of the compiled sweep: nothing is
+    rebuilt), so the next solve lands the accurate trajectory on the true target.  The
+    residual r_j is always measured against the Problem's own target, so repeated
+    corrections converge to the shift that cancels the discretization error; verify()
+    still judges the true target.  Returns whether a target was moved.
+    """
+    ev, fs = run.evaluator, run.evaluator.fs
+    F = ev.values(z, w)
+    n, moved = run.problem.n, False
+    for j, name in enumerate(fs.target_names):
+        r = ver.get("terminal_errors", {}).get(name, 0.0)
+        k = fs.output_names.index(f"terminal[{name}]")
+        if abs(F[k]) <= 0.1 * run.tol < run.tol < abs(r):
+            ev.data[n + 1 + j] -= r
+            moved = True
+    if moved:
+        log.info("terminal targets corrected by the dense-grid residuals: %s", ver.get("terminal_errors"))
+    return moved
 
 
 def hard_violation(ver: dict, clearance_names, problem=None) -> float:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy.linalg import expm
+from cpet.examples.lq import sampled_data_optimum
 
 from cpet import ControlGrid, Direct, Evaluator, Problem, solve
 
@@ -44,32 +44,6 @@ def lq_problem(A, B, Q, R, S, x0, T) -> Problem:
         states=2, controls=1, dynamics=lambda t, x, u, p: A @ x + B @ u, x0=x0, T=T,
         running_cost=lambda t, x, u, p: x @ Q @ x + u @ R @ u, terminal_cost=lambda T_, x, p: x @ S @ x, name="random-lq",
     )
-
-
-def sampled_data_optimum(A, B, Q, R, S, x0, T, p: int) -> float:
-    """min over u piecewise constant on p equal intervals of x(T)ᵀSx(T) + ∫ xᵀQx + uᵀRu dt.
-
-    Van Loan (1978): with F = [[A, B], [0, 0]] and Qa = blkdiag(Q, R), expm([[−Fᵀ, Qa], [0, F]] h)
-    gives Φ = e^{Fh} (lower right) and M = Φᵀ · (upper right) = ∫_0^h e^{Fᵀs} Qa e^{Fs} ds, the exact
-    cost of one interval as [x; u]ᵀ M [x; u].  The discrete Riccati recursion then gives the optimum.
-    """
-    n, m = B.shape
-    h = T / p
-    F = np.zeros((n + m, n + m))
-    F[:n, :n], F[:n, n:] = A, B
-    Qa = np.zeros((n + m, n + m))
-    Qa[:n, :n], Qa[n:, n:] = Q, R
-    E = expm(np.block([[-F.T, Qa], [np.zeros_like(F), F]]) * h)
-    Phi = E[n + m:, n + m:]
-    M = Phi.T @ E[: n + m, n + m:]
-    Ad, Bd = Phi[:n, :n], Phi[:n, n:]
-    Mxx, Mxu, Muu = M[:n, :n], M[:n, n:], M[n:, n:]
-    P = S.copy()
-    for _ in range(p):
-        K = np.linalg.solve(Muu + Bd.T @ P @ Bd, Mxu.T + Bd.T @ P @ Ad)
-        P = Mxx + Ad.T @ P @ Ad - (Mxu + Ad.T @ P @ Bd) @ K
-        P = 0.5 * (P + P.T)
-    return float(x0 @ P @ x0)
 
 
 def nonlinear_problem(seed: int, free_T: bool) -> Problem:

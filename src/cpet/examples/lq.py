@@ -60,33 +60,37 @@ def riccati_value(T: float = T, x0=X0) -> float:
     return float(x0 @ P0 @ x0)
 
 
-def zoh_value(p: int, T: float = T, x0=X0) -> float:
-    """Exact optimum over piecewise-constant controls on p equal intervals.
+def sampled_data_optimum(A, B, Q, R, S, x0, T: float, p: int) -> float:
+    """min over u piecewise constant on p equal intervals of x(T)ᵀSx(T) + ∫ xᵀQx + uᵀRu dt.
 
-    Van Loan: expm of [[-Aᵀ, Q, 0], [0... ]] gives the discretized cost
-    ∫_0^h (xᵀQx + uᵀRu) = [x;u]ᵀ M [x;u] with M from the exponential of the
-    block matrix C = [[−Fᵀ, Qa], [0, F]], F = [[A, B], [0, 0]], Qa = blkdiag(Q, R).
+    Van Loan (1978): with F = [[A, B], [0, 0]] and Qa = blkdiag(Q, R), expm([[−Fᵀ, Qa], [0, F]] h)
+    gives Φ = e^{Fh} (lower right) and M = Φᵀ · (upper right) = ∫_0^h e^{Fᵀs} Qa e^{Fs} ds, the exact
+    cost of one interval as [x; u]ᵀ M [x; u].  The discrete Riccati recursion then gives the optimum.
     """
+    A, B, Q, R, S, x0 = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (A, B, Q, R, S, x0))
+    x0 = x0.reshape(-1)
     n, m = B.shape
     h = T / p
     F = np.zeros((n + m, n + m))
     F[:n, :n], F[:n, n:] = A, B
     Qa = np.zeros((n + m, n + m))
     Qa[:n, :n], Qa[n:, n:] = Q, R
-    C = np.block([[-F.T, Qa], [np.zeros_like(F), F]])
-    E = expm(C * h)
+    E = expm(np.block([[-F.T, Qa], [np.zeros_like(F), F]]) * h)
     Phi = E[n + m:, n + m:]
     M = Phi.T @ E[: n + m, n + m:]
     Ad, Bd = Phi[:n, :n], Phi[:n, n:]
     Mxx, Mxu, Muu = M[:n, :n], M[:n, n:], M[n:, n:]
-    P = S.copy()
+    P = np.array(S, dtype=float)
     for _ in range(p):
-        G = Muu + Bd.T @ P @ Bd
-        K = np.linalg.solve(G, Mxu.T + Bd.T @ P @ Ad)
+        K = np.linalg.solve(Muu + Bd.T @ P @ Bd, Mxu.T + Bd.T @ P @ Ad)
         P = Mxx + Ad.T @ P @ Ad - (Mxu + Ad.T @ P @ Bd) @ K
         P = 0.5 * (P + P.T)
-    x0 = np.asarray(x0, dtype=float)
     return float(x0 @ P @ x0)
+
+
+def zoh_value(p: int, T: float = T, x0=X0) -> float:
+    """Exact optimum of this example over controls piecewise constant on p equal intervals."""
+    return sampled_data_optimum(A, B, Q, R, S, x0, T, p)
 
 
 EXAMPLES = (

@@ -86,18 +86,39 @@ def test_errors():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, floor", [("robot-one-obstacle", 0.49539), ("robot-two-obstacles", 0.0996),
-                                         pytest.param("abort-landing", 492.0 * (1 - 2e-3), marks=pytest.mark.xfail(
-                                             reason="measured 437.5 ft, 488.0 ft with the witness fix (p = 20): trials with "
-                                                    "Ψ = 0 count as unattained because the DOP853 re-simulated "
-                                                    "γ(tf) misses TOL by 1e-4..6e-4 (RK4 mismatch), docs/maxmin.md"))])
+@pytest.mark.parametrize("name, floor", [
+    ("robot-one-obstacle", 0.49539), ("robot-two-obstacles", 0.0996),
+    # continuous downdraft: the thesis' 492 ft, and 0.1 % of the collocation optimum 502.4565 ft of the same model
+    # (benchmarks/abort_landing_collocation.py, N = 800, continuous control; p = 20 piecewise constant is below it)
+    ("abort-landing", 502.4565 * (1 - 1e-3)),
+    pytest.param("abort-landing-as-printed", 492.0 * (1 - 2e-3), marks=pytest.mark.xfail(strict=True, reason=(
+        "measured 489.15 ft (p = 20), 489.75 ft (p = 40): B(x) as printed jumps at x = 4100, RK4 is first order "
+        "across the jump (min h off by ~1 ft on the NLP's grid); collocation re-simulated 491.6-491.7 ft, docs/maxmin.md")))])
 def test_reproductions(name, floor):
     """Thesis values (problems.md): 0.49539, 0.0996, 492 ft (rounded in the thesis; 0.2 % allowed)."""
     from cpet.examples import get
 
     rec, sol = get(name).reproduce()
-    assert rec["value"] >= floor
+    assert rec["value"] >= max(floor, get(name).thesis_value * (1 - 2e-3))
     assert rec["max_violation"] <= 1e-6
+
+
+def test_downdraft_branches_at_4100_ft():
+    """B(x) at x = 4100 ft: the bell −51 exp(−c 1800⁴) = −6.1105 and its slope (computed here from (3.72d));
+    the continuous branch d r³ + e r⁴ (r = 500) meets both, the branch as printed, d r³ − e r⁴, gives −13.9615."""
+    from cpet.examples.abort_landing import WC, WD, WE, wind_B
+
+    bell = -51 * np.exp(-WC * 1800.0**4)
+    slope = -4 * WC * 1800.0**3 * bell
+    B, dB = wind_B(np.array([4100.0 + 1e-9]), "continuous")
+    # rel 1e-5: d and e are given to six digits (Table 3.1); the branches meet to 8e-7 relative
+    assert B[0] == pytest.approx(bell, rel=1e-5) and dB[0] == pytest.approx(slope, rel=1e-5)
+    B, _ = wind_B(np.array([4100.0 + 1e-9]), "as-printed")
+    assert B[0] == pytest.approx(WD * 500.0**3 - WE * 500.0**4, rel=1e-9) and abs(B[0] - bell) > 7.8
+    with pytest.raises(ProblemError, match="downdraft"):
+        from cpet.examples.abort_landing import abort_landing
+
+        abort_landing(downdraft="smooth")
 
 
 def quartic_tube():

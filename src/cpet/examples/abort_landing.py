@@ -13,8 +13,14 @@ Two control models (problems.md **(choice)**):
   & Pesch 1991): α a state, α(0) = α0, driven by the control α̇, |α̇| ≤ 3 deg/s, and the
   hard path constraint α(t) ≤ αmax.
 
-Thesis: 492 ft.  Independent collocation (problems.md): α model 491.13 / 491.92 ft,
-α̇ model 492.93 / 491.63 ft (N = 200 / 400).
+Two downdrafts (``downdraft``, see :func:`wind_B`): ``"continuous"`` (default, the model's
+sources) and ``"as-printed"`` (the sign of (3.72d) as printed, B jumps at x = 4100 ft).
+
+Thesis: 492 ft.  Independent collocation (problems.md, reproduced by
+``benchmarks/abort_landing_collocation.py``, which shows it used the as-printed downdraft):
+α model 491.13 / 491.92 ft, α̇ model 492.93 / 491.63 ft (N = 200 / 400).  The same
+collocation with the continuous downdraft: α model 502.468 / 502.457 / 502.4565 ft
+(N = 200 / 400 / 800, converged).
 """
 
 from __future__ import annotations
@@ -44,9 +50,12 @@ TF, H_STAR = 40.0, 1000.0
 WA, WB = 6e-8, -4e-11
 WC = -np.log(25.0 / 30.6) * 1e-12
 WD, WE = -8.02881e-8, 6.28083e-11
-# verify() tolerance of the hard constraints: fixed-step RK4 meets γ(tf) only to ~1e-4 rad here
-# (the power setting β(t) has a kink at t0 inside a step), while DOP853 re-simulates exactly.
-TOL = 1e-4
+# verify() tolerance of the hard constraints (γ(tf)).  Continuous downdraft: the ordinary 1e-6; the
+# RK4 grid (20 steps per interval) misses the DOP853 γ(tf) by ~6e-5 rad, which the terminal defect
+# correction (maxmin.correct_terminal_targets) removes.  As printed: B jumps at x = 4100, RK4 is only
+# first-order accurate across the jump (min h off by ~1 ft at 20 steps, 0.07 ft at 320 steps,
+# measured), and SLSQP on that model meets the re-simulated γ(tf) only to ~1e-4.
+TOL = {"continuous": 1e-6, "as-printed": 1e-4}
 X0, V0, GAMMA0, ALPHA0, GAMMA_F = 0.0, 239.7, -2.249 * DEG, 7.353 * DEG, 7.431 * DEG
 
 
@@ -60,18 +69,32 @@ def wind_A(x):
     return A, dA
 
 
-def wind_B(x):
-    """B(x) of (3.72d) and dB/dx."""
+DOWNDRAFTS = ("continuous", "as-printed")
+
+
+def wind_B(x, downdraft="continuous"):
+    """B(x) of (3.72d) and dB/dx.
+
+    **Choice** (``downdraft``): (3.72d) and problems.md print the branch 4100 ≤ x ≤ 4600 as
+    d(4600 − x)³ − e(4600 − x)⁴.  That branch gives B(4100) = −13.96 where the bell gives
+    −6.11: the downdraft would jump by 7.85·h/h* ft/s at x = 4100, and Ẇh of (3.69) would
+    carry a Dirac impulse that the printed Ẇh formula omits.  The model's sources (Miele,
+    Wang & Melvin 1987; Bulirsch, Montrone & Pesch 1991; ICLOCS2's go-around example) use
+    d(4600 − x)³ + e(4600 − x)⁴, the mirror image of the branch 0 ≤ x ≤ 500, which meets the
+    bell in value and slope at x = 4100.  ``"continuous"`` (default) is that form;
+    ``"as-printed"`` is the sign as printed, for comparison.
+    """
     r, q = 4600.0 - x, x - 2300.0
+    sign = 1.0 if downdraft == "continuous" else -1.0
     bell = -51 * np.exp(-WC * q**4)
     B = np.where(x <= 500, WD * x**3 + WE * x**4,
-                 np.where(x <= 4100, bell, np.where(x <= 4600, WD * r**3 - WE * r**4, 0.0)))
+                 np.where(x <= 4100, bell, np.where(x <= 4600, WD * r**3 + sign * WE * r**4, 0.0)))
     dB = np.where(x <= 500, 3 * WD * x**2 + 4 * WE * x**3,
-                  np.where(x <= 4100, -4 * WC * q**3 * bell, np.where(x <= 4600, -3 * WD * r**2 + 4 * WE * r**3, 0.0)))
+                  np.where(x <= 4100, -4 * WC * q**3 * bell, np.where(x <= 4600, -3 * WD * r**2 - sign * 4 * WE * r**3, 0.0)))
     return B, dB
 
 
-def flight(t, x, h, V, gam, alpha, k):
+def flight(t, x, h, V, gam, alpha, k, downdraft="continuous"):
     """(ẋ, ḣ, V̇, γ̇) of (3.69) at angle of attack α (rad)."""
     beta = np.where(t <= T0, BETA0 + BETA0_DOT * t, 1.0)
     thrust = beta * (A0 + A1 * V + A2 * V**2)
@@ -79,7 +102,7 @@ def flight(t, x, h, V, gam, alpha, k):
     CL = np.where(alpha <= ALPHA_STAR, C0 + C1 * alpha, C0 + C1 * alpha + C2 * (alpha - ALPHA_STAR) ** 2)
     q = 0.5 * RHO * S * V**2
     A, dA = wind_A(x)
-    B, dB = wind_B(x)
+    B, dB = wind_B(x, downdraft)
     Wx, Wh = k * A, k * h / H_STAR * B
     xdot = V * np.cos(gam) + Wx
     hdot = V * np.sin(gam) + Wh
@@ -92,33 +115,37 @@ def flight(t, x, h, V, gam, alpha, k):
     return [xdot, hdot, Vdot, gdot]
 
 
-def _check(k, h0):
+def _check(k, h0, downdraft):
+    if downdraft not in DOWNDRAFTS:
+        raise ProblemError(f"downdraft: got {downdraft!r}; use 'continuous' (the model's sources, default) or "
+                           "'as-printed' (the sign of (3.72d) as printed, discontinuous at x = 4100 ft).")
     if not (np.isfinite(k) and k >= 0):
         raise ProblemError(f"k: got {k}; the windshear intensity must be a finite number ≥ 0 (thesis: 1).")
     if not (np.isfinite(h0) and 0 < h0 <= 1000):
         raise ProblemError(f"h0: got {h0}; the initial altitude must lie in (0, 1000] ft (the wind model holds for h ≤ 1000 ft).")
 
 
-def abort_landing(*, k: float = 1.0, h0: float = 600.0) -> MaxMin:
-    """The thesis model: α the piecewise-constant control, α ≤ 17.2 deg; maximize min h."""
-    _check(k, h0)
+def abort_landing(*, k: float = 1.0, h0: float = 600.0, downdraft: str = "continuous") -> MaxMin:
+    """The thesis model: α the piecewise-constant control, α ≤ 17.2 deg; maximize min h.
+    ``downdraft``: the sign of the 4100 ≤ x ≤ 4600 branch of B(x), see :func:`wind_B`."""
+    _check(k, h0, downdraft)
     pb = Problem(
         states=["x", "h", "V", "gamma"], controls=["alpha"],
-        dynamics=lambda t, x, u, p: flight(t, x[0], x[1], x[2], x[3], u[0], k),
+        dynamics=lambda t, x, u, p: flight(t, x[0], x[1], x[2], x[3], u[0], k, downdraft),
         x0=[X0, h0, V0, GAMMA0], T=TF, control_bounds=(-10 * DEG, ALPHA_MAX),
         terminal={"gamma": GAMMA_F}, name="abort-landing",
     )
     return MaxMin(pb, [Clearance("altitude", lambda t, x, u, p: x[1])], delta_bounds=(0.0, 1000.0))
 
 
-def abort_landing_rate(*, k: float = 1.0, h0: float = 600.0, rate: float = 3.0) -> MaxMin:
+def abort_landing_rate(*, k: float = 1.0, h0: float = 600.0, rate: float = 3.0, downdraft: str = "continuous") -> MaxMin:
     """The benchmark model: α a state (α(0) = α0), control α̇ with |α̇| ≤ rate deg/s, α ≤ αmax."""
-    _check(k, h0)
+    _check(k, h0, downdraft)
     if not rate > 0:
         raise ProblemError(f"rate: got {rate}; the bound on |α̇| (deg/s) must be > 0.")
     pb = Problem(
         states=["x", "h", "V", "gamma", "alpha"], controls=["alpha_rate"],
-        dynamics=lambda t, x, u, p: [*flight(t, x[0], x[1], x[2], x[3], x[4], k), u[0]],
+        dynamics=lambda t, x, u, p: [*flight(t, x[0], x[1], x[2], x[3], x[4], k, downdraft), u[0]],
         x0=[X0, h0, V0, GAMMA0, ALPHA0], T=TF, control_bounds=(-rate * DEG, rate * DEG),
         terminal={"gamma": GAMMA_F}, path=[PathConstraint("alpha_max", lambda t, x, u, p: x[4] - ALPHA_MAX)],
         name="abort-landing-rate",
@@ -138,23 +165,24 @@ def runner(example, p=None, strategy=None, nlp=None, n_starts=None, **kw):
     epigraph form from the best start and warm from it."""
     t_wall = time.perf_counter()
     mm = example.problem(**kw)
+    tol = TOL[{**example.options, **kw}.get("downdraft", "continuous")]
     grid = ControlGrid(p=p or example.grid.p)
     nlp = nlp or "slsqp"
     best, runs = None, []
     for label, g in starts(example.name.endswith("rate"))[:n_starts]:
         t0 = time.process_time()
-        b = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0), nlp, guess=g, tol=TOL)
+        b = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0), nlp, guess=g, tol=tol)
         runs.append({"guess": label, "bisection": b.cost, "status": b.status.name, "max_violation": b.max_violation,
                      "steps": len(b.outer), "cpu": time.process_time() - t0})
         if b.success and (best is None or b.cost > best[1].cost):
             best = (g, b)
     g, b = best if best is not None else (starts(False)[0][1], b)
     t0 = time.process_time()
-    e = epigraph(mm, grid, None, nlp, guess=g, tol=TOL)
+    e = epigraph(mm, grid, None, nlp, guess=g, tol=tol)
     t1 = time.process_time()
     from ..strategies import ExactPenalty
     n_core = grid.layout(mm.auxiliary()).n_core
-    w = epigraph(mm, grid, ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost, tol=TOL)
+    w = epigraph(mm, grid, ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost, tol=tol)
     extra = {"starts": runs, "min_altitude_ft": b.cost, "epigraph_same_start": e.cost, "epigraph_status": e.status.name,
              "epigraph_cpu": t1 - t0, "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name,
              "agreement_rel_same_start": abs(b.cost - e.cost) / b.cost, "agreement_rel_warm": abs(b.cost - w.cost) / b.cost,
@@ -163,11 +191,19 @@ def runner(example, p=None, strategy=None, nlp=None, n_starts=None, **kw):
 
 
 _COMMON = dict(sense="max", thesis_value=492.0, runner=runner, fast=False, grid=ControlGrid(p=20))
+_COLLOCATION = "Hermite–Simpson collocation, continuous control (benchmarks/abort_landing_collocation.py"
 EXAMPLES = (
     Example(name="abort-landing", summary="Boeing 727 abort landing in a downburst, α control: maximize min altitude (ft)",
-            source="thesis Ch. 3.5, Table 3.1; min altitude 492 ft", factory=abort_landing, reference_value=491.92,
-            reference_source="Hermite–Simpson collocation N = 400, α model (problems.md)", **_COMMON),
+            source="thesis Ch. 3.5, Table 3.1 (492 ft, with the downdraft as printed); continuous downdraft of the "
+                   "model's sources", factory=abort_landing, reference_value=502.4565,
+            reference_source=_COLLOCATION + ", N = 800), α model, continuous downdraft", **_COMMON),
+    Example(name="abort-landing-as-printed", summary="abort landing, α control, the downdraft B(x) as printed in (3.72d)",
+            source="thesis Ch. 3.5, Table 3.1, (3.72d) as printed; min altitude 492 ft", factory=abort_landing,
+            options={"downdraft": "as-printed"}, reference_value=491.92,
+            reference_source="Hermite–Simpson collocation N = 400, α model (problems.md; reproduced to 1e-4 ft "
+                             "by benchmarks/abort_landing_collocation.py, which gives 492.05 ft at N = 800)", **_COMMON),
     Example(name="abort-landing-rate", summary="Boeing 727 abort landing, α a state, |α̇| ≤ 3 deg/s: maximize min altitude (ft)",
-            source="Bulirsch, Montrone & Pesch 1991 model, Table 3.1 data", factory=abort_landing_rate, reference_value=491.63,
-            reference_source="Hermite–Simpson collocation N = 400, α̇ model (problems.md)", **_COMMON),
+            source="Bulirsch, Montrone & Pesch 1991 model, Table 3.1 data, continuous downdraft", factory=abort_landing_rate,
+            reference_value=491.63, reference_source="Hermite–Simpson collocation N = 400, α̇ model, as-printed "
+                                                     "downdraft (problems.md)", **_COMMON),
 )

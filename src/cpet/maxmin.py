@@ -41,6 +41,7 @@ from .grid import ControlGrid
 from .problem import Canonical, PathConstraint, Problem
 from .solution import Status
 from .strategies.base import Strategy, base_functionals
+from .strategies.defect import correct_terminal_targets
 from .strategies.smoothing import smoothed
 
 __all__ = ["Clearance", "MaxMin", "ViolationAvoidance", "bisection", "epigraph", "clearance_report"]
@@ -304,31 +305,6 @@ class ViolationAvoidance(Strategy):
         if not np.isfinite(hi) or hi - lo >= self.rtol * abs(lo) + self.atol:
             return best[0], best[1], Status.MAX_ITER, f"step budget {self.max_steps} used; δ ∈ [{lo:.6g}, {hi:.6g}]"
         return best[0], best[1], Status.SUCCESS, f"largest root of Ψ in [{lo:.8g}, {hi:.8g}] after {len(run.rows)} steps"
-
-
-def correct_terminal_targets(run, z, w, ver) -> bool:
-    """Defect correction of the terminal equalities for the RK grid's discretization error.
-
-    When the NLP meets x_j(T) = target_j on its fixed-step RK grid (to tol/10) but the
-    dense-grid re-simulation (verify(), DOP853) misses it by r_j > tol, the NLP's target is
-    shifted to target − r_j (the targets are data of the compiled sweep: nothing is
-    rebuilt), so the next solve lands the accurate trajectory on the true target.  The
-    residual r_j is always measured against the Problem's own target, so repeated
-    corrections converge to the shift that cancels the discretization error; verify()
-    still judges the true target.  Returns whether a target was moved.
-    """
-    ev, fs = run.evaluator, run.evaluator.fs
-    F = ev.values(z, w)
-    n, moved = run.problem.n, False
-    for j, name in enumerate(fs.target_names):
-        r = ver.get("terminal_errors", {}).get(name, 0.0)
-        k = fs.output_names.index(f"terminal[{name}]")
-        if abs(F[k]) <= 0.1 * run.tol < run.tol < abs(r):
-            ev.data[n + 1 + j] -= r
-            moved = True
-    if moved:
-        log.info("terminal targets corrected by the dense-grid residuals: %s", ver.get("terminal_errors"))
-    return moved
 
 
 def hard_violation(ver: dict, clearance_names, problem=None) -> float:

@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import ProblemError
 from ..functionals import FunctionalSet
 from ..solution import Status
+from .defect import correct_terminal_targets
 
 __all__ = ["Strategy", "Direct", "strategy_from", "judge", "worst_constraint", "number", "budget"]
 
@@ -120,6 +121,7 @@ class Margins:
         self.offset = offset
         self.eta = np.zeros(len(self.names))
         self._after_raise: dict[str, float] = {}   # violation when η_i was last raised
+        self._relaxed: set[str] = set()            # margins lowered once already (relax)
 
     def exprs(self, fs) -> list:
         """g_i + η_i, with η_i the strategy inputs w[offset + i]."""
@@ -139,6 +141,24 @@ class Margins:
                 raised = True
         return raised
 
+    def relax(self, run, ver) -> bool:
+        """Lower, once per constraint, a margin that a verified solution shows too wide.
+
+        η_i is raised by 1.5× the gap it has to cover.  When the verified solution still
+        keeps g_i ≤ −s with a slack s > max(10 tol, η_i/4) on the dense grid, that share of
+        η_i only costs optimality: η_i ← max(η_i − 0.9 s, 0), and the NLP is solved again
+        (measured on robot-two-obstacles, epigraph form, p = 40: η = 0.0132 cost 2.8 % of δ).
+        Returns True if any margin was lowered.
+        """
+        relaxed = False
+        for i, name in enumerate(self.names):
+            slack = -ver["constraints"].get(name, {}).get("max", np.inf)
+            if self.eta[i] > 0 and name not in self._relaxed and slack > max(10 * run.tol, 0.25 * self.eta[i]):
+                self.eta[i] = max(self.eta[i] - 0.9 * slack, 0.0)
+                self._relaxed.add(name)
+                relaxed = True
+        return relaxed
+
 
 class ContinuationStrategy(Strategy):
     """The outer loop shared by transcription, penalty and exact penalty.
@@ -147,7 +167,8 @@ class ContinuationStrategy(Strategy):
     ``start()``, ``w(state)``, ``refine(state)`` (after a verified solve; return
     False when finished) and ``tighten(state, ver)`` (after a violated one;
     return False when the budget is exhausted).  Violations between grid
-    points raise the constraint margins instead (see Margins).  When two failed
+    points raise the constraint margins instead (see Margins), and terminal errors that are
+    the RK grid's discretization error shift the NLP's targets (``defect``).  When two failed
     NLP solves in a row leave the violation uncut before any step verified
     feasible (converged or not), one outer step is a least-violation phase (see
     ``least_violation``); a problem that stays
@@ -208,8 +229,12 @@ class ContinuationStrategy(Strategy):
                 note = "" if action == "accept" else f" (NLP: {res.message})"
                 best = (res.z, w, Status.SUCCESS, f"verified feasible, max violation {ver['max_violation']:.2e}{note}")
                 run.best = (res.z, w)
+                if self._margins.relax(run, ver):
+                    continue                  # a margin wider than the gap it covers: solve again
                 if not self.refine(state):
                     break
+            elif correct_terminal_targets(run, res.z, w, ver):
+                continue                      # the RK grid's own terminal error: resume, parameters unchanged
             elif not self._margins.raise_for(run, res.z, w, ver) and not self.tighten(state, ver):
                 break
         if best is not None:

@@ -51,6 +51,23 @@ def test_bisection_tube_eps_shrink_and_witness():
         ViolationAvoidance(eps_shrink=1.5)
 
 
+def test_resume_bisection_from_a_lower_solution_reaches_the_root():
+    """Algorithm 3.1 resumed from a verified solution of δ ≈ 0.48 (a bisection stopped by its step budget)
+    climbs to the analytic δ* = 0.5 of the tube, and only resumes when the other solution is better."""
+    from cpet.maxmin import resume_bisection, resume_if_beaten
+
+    mm, grid = tube(), ControlGrid(p=4)
+    st = ViolationAvoidance(delta1=0.0, delta2=0.2, c0=0.2, rtol=1e-5)
+    low = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=0.3, c0=0.2, rtol=1e-5, max_steps=2), guess=0.0)
+    assert 0.25 <= low.cost < 0.49                                 # stopped early by its budget of 2 solves
+    sol = resume_bisection(mm, grid, low, st)
+    assert sol.success, sol.message
+    assert sol.cost == pytest.approx(0.5, rel=1e-4)                # analytic δ* = 0.5 (tube docstring)
+    assert sol.outer[0]["delta"] < low.extra["maxmin"]["delta"]    # δ1 just below the start's δ, Ψ(δ1) = 0
+    kept, fields = resume_if_beaten(mm, grid, sol, low, st)
+    assert kept is sol and fields["bisection_resumed"] is None     # the other solution is not better: no resume
+
+
 def test_psi_is_counted_against_reported_delta():
     sol = bisection(tube(), ControlGrid(p=4), ViolationAvoidance(delta1=0.0, delta2=0.2, c0=0.2, rtol=1e-5), guess=0.0)
     rep = sol.extra["maxmin"]

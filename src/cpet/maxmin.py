@@ -30,6 +30,7 @@ against the reported δ as well as the hard constraints.
 
 from __future__ import annotations
 
+import inspect
 import logging
 from dataclasses import dataclass, replace
 from typing import Callable, Sequence
@@ -44,7 +45,7 @@ from .strategies.base import Strategy, base_functionals
 from .strategies.defect import correct_terminal_targets
 from .strategies.smoothing import smoothed
 
-__all__ = ["Clearance", "MaxMin", "ViolationAvoidance", "bisection", "epigraph", "clearance_report"]
+__all__ = ["Clearance", "MaxMin", "ViolationAvoidance", "bisection", "resume_bisection", "resume_if_beaten", "epigraph", "clearance_report"]
 
 log = logging.getLogger(__name__)
 PREFIX = "clearance"
@@ -357,6 +358,40 @@ def bisection(mm: MaxMin, grid: ControlGrid | None = None, strategy: ViolationAv
     lo, hi = getattr(strategy, "bracket", (strategy.delta1, np.inf))
     delta = float(sol.extra["w"][0]) if sol.extra["w"].size else lo
     return _finish(mm, sol, delta, "bisection", {"bracket": [float(lo), float(hi)], "steps": len(sol.outer)})
+
+
+def resume_bisection(mm: MaxMin, grid: ControlGrid, sol, strategy: ViolationAvoidance, nlp="slsqp", **kw):
+    """Algorithm 3.1 once more, started at a verified solution ``sol`` of either method.
+
+    δ1 = sol's δ (its Ψ(δ1) = 0 is re-checked by the first auxiliary solve), then bracketing
+    upward with the strategy's c0.  Used when the epigraph form, warm-started from the
+    bisection's control, verifies a larger δ than the bisection reached: Algorithm 3.1's
+    answer depends on the path of its auxiliary solves (a trial marked unattained caps every
+    later δ), and the epigraph's control is a start from which it can be re-run.
+    ``grid`` must have the same p as ``sol`` (the control part of the decision vector is reused).
+    """
+    n_core = grid.layout(mm.auxiliary()).n_core
+    achieved = float(sol.extra["maxmin"]["delta"])
+    delta1 = achieved - 10 * strategy.rtol * abs(achieved) - strategy.atol
+    own = inspect.signature(ViolationAvoidance).parameters
+    # ε no larger than the start's margin over δ1: L_ε(δ1 − g) then vanishes at the start, and the first
+    # auxiliary solve does not trade clearance away (with the bracketing ε0 it lost 0.0055 on robot p = 20)
+    eps0 = max(min(strategy.eps0, achieved - delta1), strategy.eps_min)
+    settings = {k: v for k, v in strategy.settings().items() if k in own} | {
+        "delta1": delta1, "delta2": delta1 + strategy.c0, "eps0": eps0}
+    return bisection(mm, grid, ViolationAvoidance(**settings), nlp, guess=np.asarray(sol.z)[:n_core], **kw)
+
+
+def resume_if_beaten(mm: MaxMin, grid: ControlGrid, b, w, strategy: ViolationAvoidance, nlp="slsqp", **kw):
+    """(bisection Solution to report, record fields): ``b``, or the bisection resumed from the
+    epigraph Solution ``w`` when ``w`` verified a δ above ``b``'s by more than the bisection's rtol
+    and the resumed bisection succeeds higher.  The record keeps ``b``'s δ as ``bisection_starts``."""
+    fields = {"bisection_starts": float(b.cost), "bisection_resumed": None, "bisection_resumed_status": None}
+    if not (w.success and w.cost > b.cost + strategy.rtol * abs(b.cost)):
+        return b, fields
+    r = resume_bisection(mm, grid, w, strategy, nlp, **kw)
+    fields.update(bisection_resumed=float(r.cost), bisection_resumed_status=r.status.name)
+    return (r if r.success and r.cost > b.cost else b), fields
 
 
 def epigraph(mm: MaxMin, grid: ControlGrid | None = None, strategy=None, nlp="slsqp", *, guess=None,

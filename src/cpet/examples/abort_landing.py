@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..grid import ControlGrid
-from ..maxmin import Clearance, MaxMin, ViolationAvoidance, bisection, epigraph
+from ..maxmin import Clearance, MaxMin, ViolationAvoidance, bisection, epigraph, resume_if_beaten
 from ..problem import PathConstraint, Problem
 from .base import Example, record_from
 
@@ -169,9 +169,10 @@ def runner(example, p=None, strategy=None, nlp=None, n_starts=None, **kw):
     grid = ControlGrid(p=p or example.grid.p)
     nlp = nlp or "slsqp"
     best, runs = None, []
+    settings = dict(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0)
     for label, g in starts(example.name.endswith("rate"))[:n_starts]:
         t0 = time.process_time()
-        b = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0), nlp, guess=g, tol=tol)
+        b = bisection(mm, grid, ViolationAvoidance(**settings), nlp, guess=g, tol=tol)
         runs.append({"guess": label, "bisection": b.cost, "status": b.status.name, "max_violation": b.max_violation,
                      "steps": len(b.outer), "cpu": time.process_time() - t0})
         if b.success and (best is None or b.cost > best[1].cost):
@@ -183,7 +184,8 @@ def runner(example, p=None, strategy=None, nlp=None, n_starts=None, **kw):
     from ..strategies import ExactPenalty
     n_core = grid.layout(mm.auxiliary()).n_core
     w = epigraph(mm, grid, ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost, tol=tol)
-    extra = {"starts": runs, "min_altitude_ft": b.cost, "epigraph_same_start": e.cost, "epigraph_status": e.status.name,
+    b, resumed = resume_if_beaten(mm, grid, b, w, ViolationAvoidance(**settings), nlp, tol=tol)
+    extra = {"starts": runs, "min_altitude_ft": b.cost, **resumed, "epigraph_same_start": e.cost, "epigraph_status": e.status.name,
              "epigraph_cpu": t1 - t0, "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name,
              "agreement_rel_same_start": abs(b.cost - e.cost) / b.cost, "agreement_rel_warm": abs(b.cost - w.cost) / b.cost,
              "t_min": b.extra["maxmin"]["min_clearance"]["altitude"]["t"]}

@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from ..grid import ControlGrid
-from ..maxmin import Clearance, MaxMin, ViolationAvoidance, bisection, epigraph
+from ..maxmin import Clearance, MaxMin, ViolationAvoidance, bisection, epigraph, resume_if_beaten
 from ..problem import Problem
 from .base import Example, record_from
 
@@ -100,20 +101,36 @@ def run_starts(example, mm, grid, starts, nlp, delta2, c0, t_wall):
         b, e = best
     good_e = [r["epigraph"] for r in runs if r["epigraph_status"] == "SUCCESS"]
     w = warm_epigraph(mm, grid, b, nlp)
+    b, resumed = resume_if_beaten(mm, epigraph_grid(grid), b, w, ViolationAvoidance(delta1=0.0, delta2=delta2, c0=c0, rtol=1e-4),
+                                  nlp)
     extra = {"starts": runs, "epigraph_same_start": e.cost, "epigraph_best": max(good_e, default=None),
-             "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name,
+             "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name, **resumed,
              "agreement_rel_best": abs(b.cost - max(good_e, default=np.nan)) / max(abs(b.cost), 1e-12),
              "agreement_rel_warm": abs(b.cost - w.cost) / max(abs(b.cost), 1e-12),
              "min_clearance": b.extra["maxmin"]["min_clearance"], "T": float(b.switching_times[-1])}
     return record_from(example, b, time.perf_counter() - t_wall, extra, value=b.cost), b
 
 
+EPIGRAPH_REFINE = 4
+
+
 def warm_epigraph(mm, grid, b, nlp="slsqp"):
-    """The epigraph form started at the bisection's control and δ (ExactPenalty.warm()): a local check."""
+    """The epigraph form started at the bisection's control and δ (ExactPenalty.warm()): a local check.
+
+    **Choice**: on an RK grid ``EPIGRAPH_REFINE`` times finer (same p, same decision vector).  The
+    epigraph NLP sees the clearances only at the RK stage points, the bisection's Ψ on the dense grid;
+    measured on robot-two-obstacles, p = 40: with 10 steps per interval the dense-grid clearance lies
+    up to 0.0086 below the grid's (5 % of δ, covered by a margin that costs δ), with 40 steps 0.00075.
+    """
     from ..strategies import ExactPenalty
 
     n_core = grid.layout(mm.auxiliary()).n_core
-    return epigraph(mm, grid, ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost)
+    return epigraph(mm, epigraph_grid(grid), ExactPenalty().warm(), nlp, guess=b.z[:n_core], delta_guess=b.cost)
+
+
+def epigraph_grid(grid: ControlGrid) -> ControlGrid:
+    """The warm epigraph's grid: same p and decision vector, ``EPIGRAPH_REFINE`` times the RK steps."""
+    return replace(grid, steps=EPIGRAPH_REFINE * grid.steps)
 
 
 def runner(example, p=None, strategy=None, nlp=None, *, delta2=0.2, c0=0.2, **kw):

@@ -45,7 +45,8 @@ from .strategies.base import Strategy, base_functionals
 from .strategies.defect import correct_terminal_targets
 from .strategies.smoothing import smoothed
 
-__all__ = ["Clearance", "MaxMin", "ViolationAvoidance", "bisection", "resume_bisection", "resume_if_beaten", "epigraph", "clearance_report"]
+__all__ = ["Clearance", "MaxMin", "ViolationAvoidance", "bisection", "resume_bisection", "resume_if_beaten", "epigraph",
+           "clearance_report"]
 
 log = logging.getLogger(__name__)
 PREFIX = "clearance"
@@ -363,7 +364,7 @@ def bisection(mm: MaxMin, grid: ControlGrid | None = None, strategy: ViolationAv
 def resume_bisection(mm: MaxMin, grid: ControlGrid, sol, strategy: ViolationAvoidance, nlp="slsqp", **kw):
     """Algorithm 3.1 once more, started at a verified solution ``sol`` of either method.
 
-    δ1 = sol's δ (its Ψ(δ1) = 0 is re-checked by the first auxiliary solve), then bracketing
+    δ1 just below sol's smallest clearance (its Ψ(δ1) = 0 is re-checked by the first auxiliary solve), then bracketing
     upward with the strategy's c0.  Used when the epigraph form, warm-started from the
     bisection's control, verifies a larger δ than the bisection reached: Algorithm 3.1's
     answer depends on the path of its auxiliary solves (a trial marked unattained caps every
@@ -371,7 +372,7 @@ def resume_bisection(mm: MaxMin, grid: ControlGrid, sol, strategy: ViolationAvoi
     ``grid`` must have the same p as ``sol`` (the control part of the decision vector is reused).
     """
     n_core = grid.layout(mm.auxiliary()).n_core
-    achieved = float(sol.extra["maxmin"]["delta"])
+    achieved = min(m["min"] for m in sol.extra["maxmin"]["min_clearance"].values())   # dense grid
     delta1 = achieved - 10 * strategy.rtol * abs(achieved) - strategy.atol
     own = inspect.signature(ViolationAvoidance).parameters
     # ε no larger than the start's margin over δ1: L_ε(δ1 − g) then vanishes at the start, and the first

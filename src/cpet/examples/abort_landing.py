@@ -19,8 +19,8 @@ sources) and ``"as-printed"`` (the sign of (3.72d) as printed, B jumps at x = 41
 Thesis: 492 ft.  Independent collocation (problems.md, reproduced by
 ``benchmarks/abort_landing_collocation.py``, which shows it used the as-printed downdraft):
 α model 491.13 / 491.92 ft, α̇ model 492.93 / 491.63 ft (N = 200 / 400).  The same
-collocation with the continuous downdraft: α model 502.468 / 502.457 / 502.4565 ft
-(N = 200 / 400 / 800, converged).
+collocation with the continuous downdraft: α model 502.468 / 502.457 / 502.4565 ft,
+α̇ model 502.394 / 502.382 / 502.3815 ft (N = 200 / 400 / 800, converged).
 """
 
 from __future__ import annotations
@@ -206,6 +206,7 @@ EXAMPLES = (
                              "by benchmarks/abort_landing_collocation.py, which gives 492.05 ft at N = 800)", **_COMMON),
     Example(name="abort-landing-rate", summary="Boeing 727 abort landing, α a state, |α̇| ≤ 3 deg/s: maximize min altitude (ft)",
             source="Bulirsch, Montrone & Pesch 1991 model, Table 3.1 data, continuous downdraft", factory=abort_landing_rate,
-            reference_value=491.63, reference_source="Hermite–Simpson collocation N = 400, α̇ model, as-printed "
-                                                     "downdraft (problems.md)", **_COMMON),
+            reference_value=502.3815, reference_source=_COLLOCATION + " --model rate, N = 800), α̇ model, continuous "
+                                                         "downdraft (problems.md's 491.63 ft, N = 400, is the printed one)",
+            **_COMMON),
 )

@@ -136,8 +136,8 @@ def wind_B(x, downdraft: str):
             ca.if_else(x <= 4600, third, 0)))
 
 
-def rhs_expr(t, X, alpha, downdraft: str):
-    """ẋ, ḣ, V̇, γ̇ (problems.md), SX; angles in radians."""
+def rhs_expr(t, X, alpha, downdraft: str, k: float = K_WIND):
+    """ẋ, ḣ, V̇, γ̇ (problems.md), SX; angles in radians; windshear intensity k (Wx = k A, Wh = k (h/h*) B)."""
     x, h, V, gam = X[0], X[1], X[2], X[3]
     beta = ca.if_else(t <= T0_BETA, BETA0 + BETADOT0 * t, 1.0)
     thrust = beta * (A0 + A1 * V + A2 * V**2)
@@ -153,32 +153,32 @@ def rhs_expr(t, X, alpha, downdraft: str):
     dB = ca.Function("dB", [xs], [ca.jacobian(Bx, xs)])(x)
     A = ca.Function("A", [xs], [Ax])(x)
     B = ca.Function("B", [xs], [Bx])(x)
-    Wx = K_WIND * A
-    Wh = K_WIND * (h / H_STAR) * B
+    Wx = k * A
+    Wh = k * (h / H_STAR) * B
     xdot = V * ca.cos(gam) + Wx
     hdot = V * ca.sin(gam) + Wh
-    Wxdot = K_WIND * dA * xdot
-    Whdot = K_WIND * (h / H_STAR) * dB * xdot + K_WIND * B / H_STAR * hdot
+    Wxdot = k * dA * xdot
+    Whdot = k * (h / H_STAR) * dB * xdot + k * B / H_STAR * hdot
     Vdot = (thrust / M) * ca.cos(alpha + DELTA_T) - drag / M - G * ca.sin(gam) - (Wxdot * ca.cos(gam) + Whdot * ca.sin(gam))
     gdot = ((thrust / (M * V)) * ca.sin(alpha + DELTA_T) + lift / (M * V) - (G / V) * ca.cos(gam)
             + (1 / V) * (Wxdot * ca.sin(gam) - Whdot * ca.cos(gam)))
     return ca.vertcat(xdot, hdot, Vdot, gdot)
 
 
-def rhs_model_expr(t, X, u, downdraft: str, model: str):
+def rhs_model_expr(t, X, u, downdraft: str, model: str, k: float = K_WIND):
     """Right-hand side of the model's state: α model (x, h, V, γ; u = α), rate model (x, h, V, γ, α; u = α̇)."""
     if model == "alpha":
-        return rhs_expr(t, X, u, downdraft)
+        return rhs_expr(t, X, u, downdraft, k)
     if model == "rate":
-        return ca.vertcat(rhs_expr(t, X[0:4], X[4], downdraft), u)
+        return ca.vertcat(rhs_expr(t, X[0:4], X[4], downdraft, k), u)
     raise ValueError(model)
 
 
-def rhs_function(downdraft: str, model: str = "alpha") -> ca.Function:
+def rhs_function(downdraft: str, model: str = "alpha", k: float = K_WIND) -> ca.Function:
     nx = model_data(model)["nx"]
     t, X, a = ca.SX.sym("t"), ca.SX.sym("X", nx), ca.SX.sym("a")
     name = "f_" + downdraft.replace("-", "_") + ("" if model == "alpha" else "_" + model)
-    return ca.Function(name, [t, X, a], [rhs_model_expr(t, X, a, downdraft, model)])
+    return ca.Function(name, [t, X, a], [rhs_model_expr(t, X, a, downdraft, model, k)])
 
 
 def b_function(downdraft: str) -> ca.Function:
@@ -254,6 +254,11 @@ def resimulate(f, N, tg, Un, Um, kind, dense, model="alpha"):
     i = int(np.argmin(Xs[:, 1]))
     alpha = Us if model == "alpha" else Xs[:, 4]
     j = int(np.argmax(alpha))
+    # interior local minima of h on the dense grid (lowest first, at most 4): for weak windshear the global
+    # minimum can be the initial dip after t = 0 rather than the downburst minimum
+    hh = Xs[:, 1]
+    loc = [m for m in range(1, len(hh) - 1) if hh[m - 1] > hh[m] <= hh[m + 1]]
+    loc = sorted(loc, key=lambda m: hh[m])[:4]
     r = {
         "min_h": float(Xs[i, 1]),
         "t_min_h": float(ts[i]),
@@ -263,6 +268,7 @@ def resimulate(f, N, tg, Un, Um, kind, dense, model="alpha"):
         "max_alpha_minus_alpha_max_deg": float((alpha[j] - ALPHA_MAX) / DEG),
         "t_max_alpha": float(ts[j]),
         "dense_points": int(len(ts)),
+        "h_local_minima": [[float(ts[m]), float(hh[m])] for m in loc],
     }
     if model == "rate":
         r["max_abs_u_degps"] = float(np.max(np.abs(Us)) / DEG)   # the quadratic interpolant can leave ±3°/s
@@ -275,15 +281,16 @@ def resimulate(f, N, tg, Un, Um, kind, dense, model="alpha"):
 # Hermite–Simpson NLP
 
 
-def build(downdraft: str, N: int, tol: float = 1e-8, max_iter: int = 3000, model: str = "alpha"):
-    """Separated Hermite–Simpson NLP; returns (solver, bounds, pack, unpack, tg)."""
+def build(downdraft: str, N: int, tol: float = 1e-8, max_iter: int = 3000, model: str = "alpha",
+          k: float = K_WIND):
+    """Separated Hermite–Simpson NLP for windshear intensity k; returns (solver, bounds, pack, unpack, tg)."""
     md = model_data(model)
     nx, xsc, usc = md["nx"], md["xscale"], md["uscale"]
     tg = np.linspace(0.0, TF, N + 1)
     hk = TF / N
     t = ca.SX.sym("t")
     Xs_, a_ = ca.SX.sym("X", nx), ca.SX.sym("a")
-    f = ca.Function("f", [t, Xs_, a_], [rhs_model_expr(t, Xs_, a_, downdraft, model)])
+    f = ca.Function("f", [t, Xs_, a_], [rhs_model_expr(t, Xs_, a_, downdraft, model, k)])
 
     Zn = ca.SX.sym("Zn", nx, N + 1)       # scaled node states
     Zm = ca.SX.sym("Zm", nx, N)           # scaled midpoint states
@@ -373,7 +380,7 @@ def guess_ramp(f, N, alpha_deg):
     return nodes, mids, np.where(tg < t_ramp, u_ramp, 0.0), np.where(tm < t_ramp, u_ramp, 0.0), delta
 
 
-def solve_one(downdraft, N, start, built, fnum, dense, warm=None, model="alpha"):
+def solve_one(downdraft, N, start, built, fnum, dense, warm=None, model="alpha", k=K_WIND):
     solver, bounds, pack, unpack, tg = built
     if warm is not None:
         g0 = warm
@@ -392,6 +399,7 @@ def solve_one(downdraft, N, start, built, fnum, dense, warm=None, model="alpha")
     row = {
         "model": model,
         "downdraft": downdraft,
+        "k": float(k),
         "N": N,
         "start": label,
         "status": st["return_status"],
@@ -467,6 +475,8 @@ def main(argv=None):
                     help="starts, degrees: constant α (alpha model) or α ramped from α0 at 3°/s (rate model)")
     ap.add_argument("--no-warm", action="store_true",
                     help="skip the extra start on finer meshes interpolated from the previous mesh's best")
+    ap.add_argument("--k", type=float, nargs="+", default=[K_WIND],
+                    help="windshear intensities k (Wx = k A(x), Wh = k (h/h*) B(x)); default 1 (problems.md)")
     ap.add_argument("--dense", type=int, default=40, help="re-simulation samples per interval")
     ap.add_argument("--tol", type=float, default=1e-8)
     ap.add_argument("--json", default=None)
@@ -475,51 +485,52 @@ def main(argv=None):
     info = machine_info()
     rows, best_rows, checks = [], [], {}
     for dd in args.downdraft:
-        fnum = rhs_function(dd, args.model)
         Bf = b_function(dd)
         lo, dlo = Bf(4100 - 1e-9)
         hi, dhi = Bf(4100 + 1e-9)
         checks[dd] = {"B(4100-)": float(lo), "B(4100+)": float(hi), "dB(4100-)": float(dlo), "dB(4100+)": float(dhi)}
         print(f"# {dd}: B(4100-) = {float(lo):.4f}, B(4100+) = {float(hi):.4f}, "
               f"dB/dx(4100-) = {float(dlo):.4e}, dB/dx(4100+) = {float(dhi):.4e}", flush=True)
-        prev = None
-        for N in sorted(args.N):
-            tb = time.perf_counter()
-            built = build(dd, N, tol=args.tol, model=args.model)
-            build_s = time.perf_counter() - tb
-            cand = []
-            starts = list(args.starts) + ([None] if (prev is not None and not args.no_warm) else [])
-            for s in starts:
-                warm = interpolate_solution(prev[1], prev[0], N) if s is None else None
-                row, sol = solve_one(dd, N, s, built, fnum, args.dense, warm=warm, model=args.model)
-                row["build_s"] = build_s
-                rows.append(row)
-                cand.append((row, sol))
-                rq = row["resim_quadratic"]
-                print(f"  {args.model} {dd:10s} N={N:4d} {row['start']:16s} {row['status']:28s} δ={row['delta']:9.4f} "
-                      f"resim min h={rq.get('min_h', float('nan')):9.4f} @t={rq.get('t_min_h', float('nan')):6.3f} "
-                      f"γ err={rq.get('gamma_tf_error_deg', float('nan')):+.2e}° "
-                      f"α-αmax={rq.get('max_alpha_minus_alpha_max_deg', float('nan')):+.2e}° it={row['iterations']:4d} "
-                      f"{row['wall_s']:6.1f}s", flush=True)
-            ok = [c for c in cand if c[0]["success"]]
-            if ok:
-                b = max(ok, key=lambda c: c[0]["delta"])
-                best_rows.append(b[0])
-                prev = (N, b[1])
+        for kw in args.k:
+            fnum = rhs_function(dd, args.model, kw)
+            prev = None   # the warm start is per (downdraft, k): from the previous, coarser mesh only
+            for N in sorted(args.N):
+                tb = time.perf_counter()
+                built = build(dd, N, tol=args.tol, model=args.model, k=kw)
+                build_s = time.perf_counter() - tb
+                cand = []
+                starts = list(args.starts) + ([None] if (prev is not None and not args.no_warm) else [])
+                for s in starts:
+                    warm = interpolate_solution(prev[1], prev[0], N) if s is None else None
+                    row, sol = solve_one(dd, N, s, built, fnum, args.dense, warm=warm, model=args.model, k=kw)
+                    row["build_s"] = build_s
+                    rows.append(row)
+                    cand.append((row, sol))
+                    rq = row["resim_quadratic"]
+                    print(f"  {args.model} {dd:10s} k={kw:g} N={N:4d} {row['start']:16s} {row['status']:28s} δ={row['delta']:9.4f} "
+                          f"resim min h={rq.get('min_h', float('nan')):9.4f} @t={rq.get('t_min_h', float('nan')):6.3f} "
+                          f"γ err={rq.get('gamma_tf_error_deg', float('nan')):+.2e}° "
+                          f"α-αmax={rq.get('max_alpha_minus_alpha_max_deg', float('nan')):+.2e}° it={row['iterations']:4d} "
+                          f"{row['wall_s']:6.1f}s", flush=True)
+                ok = [c for c in cand if c[0]["success"]]
+                if ok:
+                    b = max(ok, key=lambda c: c[0]["delta"])
+                    best_rows.append(b[0])
+                    prev = (N, b[1])
 
     print()
     ctl = "α" if args.model == "alpha" else "α̇"
     zz = "alpha_mid_zigzag_max_deg" if args.model == "alpha" else "u_mid_zigzag_max_degps"
     nan = float("nan")
     print(f"model {args.model}; re-simulation columns: quadratic {ctl} / linear {ctl}")
-    print(f"| downdraft | N | start | IPOPT status | δ collocation (ft) | re-sim min h (ft), quadratic {ctl} | t of min (s) "
+    print(f"| downdraft | k | N | start | IPOPT status | δ collocation (ft) | re-sim min h (ft), quadratic {ctl} | t of min (s) "
           f"| γ(tf) error re-sim (deg) | max α − αmax re-sim (deg) | re-sim min h, linear {ctl} | γ(tf) error, linear "
           f"| max α − αmax, linear | max {ctl} zigzag ({'deg' if args.model == 'alpha' else 'deg/s'}) | iterations | wall (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         rq, rl = r["resim_quadratic"], r["resim_linear"]
         mark = " **best**" if r in best_rows else ""
-        print(f"| {r['downdraft']} | {r['N']} | {r['start']}{mark} | {r['status']} | {r['delta']:.4f} | "
+        print(f"| {r['downdraft']} | {r['k']:g} | {r['N']} | {r['start']}{mark} | {r['status']} | {r['delta']:.4f} | "
               f"{rq.get('min_h', nan):.4f} | {rq.get('t_min_h', nan):.3f} | "
               f"{rq.get('gamma_tf_error_deg', nan):+.2e} | {rq.get('max_alpha_minus_alpha_max_deg', nan):+.2e} | "
               f"{rl.get('min_h', nan):.4f} | {rl.get('gamma_tf_error_deg', nan):+.2e} | "
@@ -541,11 +552,11 @@ def main(argv=None):
                             {"alpha0_deg": ALPHA0 / DEG, "alpha_max_deg": ALPHA_MAX / DEG,
                              "alpha_rate_bound_degps": RATE_MAX / DEG,
                              "start_kind": "alpha ramped from alpha0 at 3 deg/s to the start value, then held"}),
-                         "tf": TF, "k": K_WIND},
+                         "tf": TF, "k": args.k[0] if len(args.k) == 1 else list(args.k)},
             "B_at_4100": checks,
             "machine": info,
             "rows": rows,
-            "best": [{"model": r["model"], "downdraft": r["downdraft"], "N": r["N"], "start": r["start"],
+            "best": [{"model": r["model"], "downdraft": r["downdraft"], "k": r["k"], "N": r["N"], "start": r["start"],
                       "delta": r["delta"], "resim_min_h": r["resim_quadratic"].get("min_h"),
                       "resim_max_alpha_minus_alpha_max_deg": r["resim_quadratic"].get("max_alpha_minus_alpha_max_deg")}
                      for r in best_rows],

@@ -25,14 +25,18 @@ KEY = "robot_p_study"
 
 
 def table(rows) -> str:
-    lines = ["| example | p | code | δ bisection | δ epigraph, cold (best start) | δ epigraph, warm | rel. diff. bisection–warm "
-             "| δ / collocation | T | max viol. | CPU s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| example | p | code | δ bisection, best start | δ epigraph, cold (best start) | δ epigraph, warm | δ reported "
+             "| rel. diff. reported–warm | δ / collocation | T | max viol. | CPU s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cold = "—" if r["epigraph_best"] is None else f"{r['epigraph_best']:.5f}"
         rel = abs(r["bisection"] - r["epigraph_warm"]) / abs(r["bisection"])
-        lines.append(f"| {r['example']} | {r['p']} | {r.get('code', '')} | {r['bisection']:.5f} | {cold} | {r['epigraph_warm']:.5f} | {rel:.1e} | "
-                     f"{r['bisection'] / r['ceiling']:.4f} | {r['T']:.5f} | {r['max_violation']:.1e} | {r['cpu_seconds']:.0f} |")
+        starts = [s["bisection"] for s in r.get("starts", []) if s.get("bisection_status") == "SUCCESS"]
+        first = f"{max(starts):.5f}" if starts else "—"
+        final = f"{r['bisection']:.5f}" + (" (resumed)" if starts and r["bisection"] > max(starts) else "")
+        lines.append(f"| {r['example']} | {r['p']} | {r.get('code', '')} | {first} | {cold} | {r['epigraph_warm']:.5f} | {final} | "
+                     f"{rel:.1e} | {r['bisection'] / r['ceiling']:.4f} | {r['T']:.5f} | {r['max_violation']:.1e} | "
+                     f"{r['cpu_seconds']:.0f} |")
     starts = ["", "Per start (δ bisection / δ epigraph cold):", ""]
     for r in rows:
         cells = ", ".join(f"{s['guess']}: {s['bisection']:.5f} / {s['epigraph']:.5f}"
@@ -43,7 +47,9 @@ def table(rows) -> str:
     notes = ["", f"Thesis: {THESIS['robot-one-obstacle']} (one obstacle), {THESIS['robot-two-obstacles']} (two); "
              f"collocation (continuous ω, problems.md): {CEILING['robot-one-obstacle']}, {CEILING['robot-two-obstacles']}. "
              "T ≤ 1.05 T* = 4.97601; max viol. counts the clearances against the reported δ and the hard constraints "
-             "(dense-grid DOP853 re-simulation)."]
+             "(dense-grid DOP853 re-simulation).  The warm epigraph starts at the best start's bisection control, on an "
+             "RK grid 4× finer; \"resumed\": it verified a larger δ, and Algorithm 3.1 was resumed from its control "
+             "(`maxmin.resume_if_beaten`)."]
     return "\n".join(lines + starts + notes) + "\n"
 
 

@@ -20,30 +20,55 @@ from pathlib import Path
 from doc_sections import write_section
 
 
+REFERENCE = {
+    "as-printed": "independent collocation (k = 1, α model, as printed; problems.md, reproduced by "
+                  "benchmarks/abort_landing_collocation.py): 491.13 / 491.92 / 492.05 ft (N = 200 / 400 / 800), "
+                  "re-simulated by DOP853 491.11 / 491.72 / 491.61 ft.",
+    "continuous": "independent collocation (k = 1, α model, continuous downdraft, "
+                  "benchmarks/abort_landing_collocation.py): 502.468 / 502.457 / 502.4565 ft (N = 200 / 400 / 800).",
+}
+
+
+COLLOCATION_K = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "abort_landing_collocation_k.json"
+
+
+def collocation_by_k(downdraft: str) -> dict:
+    """{k: "δ / re-simulated min h"} of the independent collocation (α model, N = 400), if its JSON is there."""
+    if not COLLOCATION_K.exists():
+        return {}
+    best = json.loads(COLLOCATION_K.read_text())["best"]
+    return {b["k"]: f"{b['delta']:.2f} / {b['resim_min_h']:.2f}" for b in best
+            if b["downdraft"] == downdraft and b["N"] == 400 and b.get("model", "alpha") == "alpha"}
+
+
 def _f(v, fmt=".2f"):
     return "—" if v is None else format(v, fmt)
 
 
 def table(doc) -> str:
     rows = doc["rows"]
+    colloc = collocation_by_k(doc.get("downdraft", "as-printed"))
     lines = ["| k | min altitude (ft), bisection | at t (s) | epigraph cold (ft) | epigraph warm (ft) | drop from h0 = 600 ft "
-             "| success | max violation | CPU s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| collocation N = 400: δ / re-simulated (ft) | success | max violation | CPU s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cold, warm = _f(r["epigraph_ft"]), _f(r.get("epigraph_warm_ft"))
         cold += f" ({r['epigraph_status']})" if r.get("epigraph_status") not in (None, "SUCCESS") else ""
         warm += f" ({r['epigraph_warm_status']})" if r.get("epigraph_warm_status") not in (None, "SUCCESS") else ""
-        lines.append(f"| {r['k']} | {r['min_altitude_ft']:.2f} | {_f(r['t_min'])} | {cold} | "
-                     f"{warm} | {600 - r['min_altitude_ft']:.2f} | {r['success']} | "
+        starts = [x["bisection"] for x in r.get("starts", []) if x.get("status") == "SUCCESS"]
+        resumed = " (resumed)" if starts and r["min_altitude_ft"] > max(starts) else ""
+        lines.append(f"| {r['k']} | {r['min_altitude_ft']:.2f}{resumed} | {_f(r['t_min'])} | {cold} | "
+                     f"{warm} | {600 - r['min_altitude_ft']:.2f} | {colloc.get(r['k'], '—')} | {r['success']} | "
                      f"{r['max_violation']:.1e} | {r['cpu_seconds']:.0f} |")
     lines += ["", "Per start (bisection δ in ft, status):", ""]
     for r in rows:
         lines.append(f"- k = {r['k']}: " + ", ".join(f"{s['guess']}: {s['bisection']:.2f} ({s['status']})"
                                                       for s in r.get("starts", [])))
+    reference = REFERENCE[doc.get("downdraft", "as-printed")]
     lines += ["", f"Example `{doc['example']}`, p = {rows[0]['p'] if rows else '?'}{'; ' + doc['code'] if doc.get('code') else ''}. "
-              "Epigraph columns without a status in brackets are SUCCESS or were not recorded (older runs).  Thesis (k = 1): 492 ft; "
-              "independent collocation (problems.md, k = 1): α model 491.13 / 491.92 ft, α̇ model 492.93 / 491.63 ft "
-              "(N = 200 / 400)."]
+              "Epigraph columns without a status in brackets are SUCCESS or were not recorded (older runs); \"resumed\": the warm "
+              "epigraph verified more, and Algorithm 3.1 was resumed from its control.  Thesis (k = 1): 492 ft "
+              f"(downdraft as printed); {reference}"]
     return "\n".join(lines) + "\n"
 
 
@@ -58,6 +83,8 @@ def main(argv=None) -> int:
     ap.add_argument("--figures", default=None)
     ap.add_argument("--from-json", default=None)
     ap.add_argument("--code", default="", help="a label of the code version, printed under the table")
+    ap.add_argument("--downdraft", default="continuous", choices=["continuous", "as-printed"],
+                    help="the sign of B(x) on 4100 ≤ x ≤ 4600 (cpet.examples.abort_landing.wind_B)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -67,10 +94,10 @@ def main(argv=None) -> int:
         from cpet.examples import get
 
         ex, rows = get(args.example), []
-        doc = {"example": args.example, "rows": rows, "code": args.code}
+        doc = {"example": args.example, "downdraft": args.downdraft, "rows": rows, "code": args.code}
         for k in args.k:
             cpu = time.process_time()
-            opts = {} if args.starts is None else {"n_starts": args.starts}
+            opts = {"downdraft": args.downdraft} | ({} if args.starts is None else {"n_starts": args.starts})
             rec, sol = ex.reproduce(p=args.p, k=k, **opts)
             rows.append({"k": k, "min_altitude_ft": rec["value"], "t_min": rec["extra"].get("t_min"),
                          "success": rec["success"], "max_violation": rec["max_violation"],
@@ -80,6 +107,7 @@ def main(argv=None) -> int:
                          "epigraph_warm_status": rec["extra"].get("epigraph_warm_status"),
                          "starts": rec["extra"].get("starts", []), "cpu_seconds": time.process_time() - cpu})
             (out / "windshear_study.json").write_text(json.dumps(doc, indent=1))
+            sol.save(out / f"solution_k{k:g}.json")
             if args.figures and k == 1.0:
                 from cpet.plot_maxmin import abort_figures
 
@@ -87,8 +115,9 @@ def main(argv=None) -> int:
     text = table(doc)
     (out / "windshear_study.md").write_text(text)
     if args.markdown:
-        write_section(Path(args.markdown), f"windshear_study[{doc['example']}]",
-                      f"## Abort landing (`{doc['example']}`): minimum altitude vs windshear intensity k\n\n" + text,
+        dd = doc.get("downdraft", "as-printed")
+        write_section(Path(args.markdown), f"windshear_study[{doc['example']}:{dd}]",
+                      f"## Abort landing (`{doc['example']}`, {dd} downdraft): minimum altitude vs windshear intensity k\n\n" + text,
                       "scripts/windshear_study.py")
     print(text)
     return 0

@@ -190,9 +190,10 @@ NOTES = {
              "condition value is the slack, and a perturbed run that leads the nominal crosses the bound by up to 5e-4.",
     "abort-landing": "The constraint judged is the maxmin's own floor h(t) ≥ δ* (δ* the nominal minimum altitude): "
                      "a stronger downburst (k > 1) pushes any controller below it, so in both loops the runs that violate "
-                     "are those with k above about 1 (see the thresholds below); the feedback raises the worst "
-                     "minimum altitude.  In strong shear "
-                     "the composite α sits on its bound αmax = 17.2° (saturation) for long stretches (figure).",
+                     "are those with k above about 1 (see the thresholds below).  In strong shear "
+                     "the composite α sits on its bound αmax = 17.2° (saturation) for long stretches (figure).  The "
+                     "feedback raises the median minimum altitude, not the worst one (tables below); what it "
+                     "improves in every scenario is the terminal error.",
 }
 
 
@@ -203,10 +204,11 @@ def reading(results: dict) -> list[str]:
         for label, rec in res["scenarios"].items():
             t = rec["table"]
             o, c, m = t["open"], t["closed"], t["runs"] - t["failed"]
-            often = "more often" if c["violated"] > o["violated"] else ("as often" if c["violated"] == o["violated"] else "less often")
+            often = ("more often than" if c["violated"] > o["violated"] else
+                     ("as often as" if c["violated"] == o["violated"] else "less often than"))
             out.append(f"- {name}, {label}: the closed loop has the smaller terminal error in {t['closed_better_terminal']} / {m} "
                        f"runs (median {_g(c['terminal_error']['median'])} vs {_g(o['terminal_error']['median'])}); it violates "
-                       f"a constraint {often} than the open loop ({c['violated']} vs {o['violated']} runs), worst violation "
+                       f"a constraint {often} the open loop ({c['violated']} vs {o['violated']} runs), worst violation "
                        f"{_g(c['max_violation']['worst'])} vs {_g(o['max_violation']['worst'])}.")
             if "guarded" in t:
                 g = t["guarded"]

@@ -46,7 +46,7 @@ def _f(v, fmt=".2f"):
 
 
 def table(doc) -> str:
-    rows = doc["rows"]
+    rows = sorted(doc["rows"], key=lambda r: r["k"])
     colloc = collocation_by_k(doc.get("downdraft", "as-printed"))
     lines = ["| k | min altitude (ft), bisection | at t (s) | epigraph cold (ft) | epigraph warm (ft) | drop from h0 = 600 ft "
              "| collocation N = 400: δ / re-simulated (ft) | success | max violation | CPU s |",

@@ -72,3 +72,37 @@ def test_transcription_keeps_gamma_for_a_violation_that_is_the_terminal_residual
     ver["constraints"]["x4_upper"] = {"max": 5e-6, "t": 1.0}      # larger than the residual: tightens too
     tr.tighten(state, ver)
     assert state["gammas"].tolist() == [2.5e-6, 2.5e-5, 2.5e-5, 2.5e-6]
+
+
+def test_a_margin_wider_than_its_gap_is_lowered_once():
+    """Margins.relax: η = 0.01 with a verified slack of 0.004 (> η/4 and > 10 tol) is lowered by 0.9 × 0.004,
+    once; a slack below η/4 or a margin of zero is left alone (numbers worked by hand)."""
+    from types import SimpleNamespace
+
+    from cpet.strategies.base import Margins
+
+    m = Margins(get("crane").problem(), offset=5)
+    m.eta[:] = [0.01, 0.0, 0.01, 0.01]
+    run = SimpleNamespace(tol=1e-6)
+    ver = {"constraints": {"x4_upper": {"max": -0.004}, "x4_lower": {"max": -0.5},
+                           "x5_upper": {"max": -0.001}, "x5_lower": {"max": 1e-7}}}
+    assert m.relax(run, ver)
+    assert m.eta.tolist() == pytest.approx([0.01 - 0.0036, 0.0, 0.01, 0.01])
+    assert not m.relax(run, ver)                                  # once per constraint
+
+
+@pytest.mark.parametrize("strategy", ["transcription", "exact-penalty"])
+def test_terminal_defect_of_a_coarse_rk_grid_is_corrected(strategy):
+    """z' = x⁴, z(2) = 2/5 with one RK4 step per interval: the grid's z(2) misses the true one by ~6.5e-5
+    (Simpson's error, tests/test_maxmin.py::quartic_tube), far above tol.  The continuation shifts the NLP's
+    target by the defect, so the re-simulated (DOP853) z(2) meets 2/5 to 1e-6."""
+    from cpet import PathConstraint, Problem
+
+    pb = Problem(states=["x", "z"], controls=["u"], dynamics=lambda t, x, u, p: [u[0], x[0] ** 4], x0=[0.0, 0.0], T=2.0,
+                 control_bounds=(-1.0, 1.0), terminal={"x": 1.0, "z": 0.4},
+                 running_cost=lambda t, x, u, p: u[0] ** 2,
+                 path=[PathConstraint("x_max", lambda t, x, u, p: x[0] - 10.0)], name="quartic")
+    sol = cpet.solve(pb, ControlGrid(p=4, steps=1, time_scaling=False), strategy, guess=0.4)
+    assert sol.success, sol.message
+    assert abs(sol.verification["terminal_errors"]["z"]) <= 1e-6
+    assert abs(sol.x[1, -1] - 0.4) > 1e-5                       # the RK grid's own z(2) was moved off 2/5

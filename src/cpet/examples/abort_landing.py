@@ -169,7 +169,9 @@ def runner(example, p=None, strategy=None, nlp=None, n_starts=None, **kw):
     grid = ControlGrid(p=p or example.grid.p)
     nlp = nlp or "slsqp"
     best, runs = None, []
-    settings = dict(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0)
+    # hard path constraint (α ≤ αmax of the rate model) transcribed at ε = 1e-6, γ = 1e-10: with the defaults
+    # (1e-4, 1e-7) two of the three starts ended with α above αmax by 7.6e-5 / 1.4e-4 rad at t = tf (measured)
+    settings = dict(delta1=0.0, delta2=400.0, c0=50.0, rtol=1e-5, eps0=10.0, hard_eps=1e-6, hard_gamma=1e-10)
     for label, g in starts(example.name.endswith("rate"))[:n_starts]:
         t0 = time.process_time()
         b = bisection(mm, grid, ViolationAvoidance(**settings), nlp, guess=g, tol=tol)
@@ -187,6 +189,7 @@ def runner(example, p=None, strategy=None, nlp=None, n_starts=None, **kw):
     b, resumed = resume_if_beaten(mm, grid, b, w, ViolationAvoidance(**settings), nlp, tol=tol)
     extra = {"starts": runs, "min_altitude_ft": b.cost, **resumed, "epigraph_same_start": e.cost, "epigraph_status": e.status.name,
              "epigraph_cpu": t1 - t0, "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name,
+             "epigraph_message": e.message, "epigraph_warm_message": w.message,
              "agreement_rel_same_start": abs(b.cost - e.cost) / b.cost, "agreement_rel_warm": abs(b.cost - w.cost) / b.cost,
              "t_min": b.extra["maxmin"]["min_clearance"]["altitude"]["t"]}
     return record_from(example, b, time.perf_counter() - t_wall, extra, value=b.cost), b

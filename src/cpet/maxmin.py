@@ -106,8 +106,14 @@ class MaxMin:
         return pb.with_(path=(*pb.path, *extra), name=f"{pb.name}:aux")
 
     def epigraph_problem(self, delta_guess: float) -> Problem:
-        """δ appended as the last system parameter; minimize −δ s.t. δ − g_i ≤ 0 (the epigraph form)."""
+        """δ appended as the last system parameter; minimize −δ/s s.t. δ − g_i ≤ 0 (the epigraph form).
+
+        s = max(|delta_guess|, 1) puts the objective at order one, as the penalty weights of the
+        continuation strategies assume.  Measured on abort-landing-rate (δ ≈ 500 ft): with s = 1 the
+        warm ExactPenalty traded 0.18 of violation for 38 ft of δ and ended infeasible.
+        """
         pb, (lo, hi) = self.problem, self.delta_bounds
+        scale = max(abs(float(delta_guess)), 1.0)
         if not lo <= delta_guess <= hi:
             raise ProblemError(f"delta_guess: {delta_guess} lies outside delta_bounds ({lo}, {hi}).")
         cut = lambda fn: None if fn is None else _drop_last(fn)  # noqa: E731
@@ -116,7 +122,7 @@ class MaxMin:
             states=pb.states, controls=pb.controls, dynamics=cut(pb.dynamics), x0=pb.x0, T=pb.T,
             control_bounds=pb.control_bounds, params=(*pb.params, "delta"),
             param_bounds=(np.append(plo, lo), np.append(phi, hi)), param_guess=np.append(pb.param_guess, delta_guess),
-            terminal_cost=lambda T, x, p: -p[-1], terminal=pb.terminal, T_guess=pb.T_guess,
+            terminal_cost=lambda T, x, p: -p[-1] / scale, terminal=pb.terminal, T_guess=pb.T_guess,
             canonical=[Canonical(c.name, cut(c.terminal), cut(c.running), c.kind) for c in pb.canonical],
             path=[*(PathConstraint(g.name, cut(g.fun)) for g in pb.path),
                   *(PathConstraint(n, _shortfall(c.fun)) for n, c in zip(self.names, self.clearances))],

@@ -1,6 +1,6 @@
 """Robot obstacle avoidance: δ vs the number of control intervals p (thesis Ch. 3.4).
 
-    python scripts/robot_p_study.py [--p 10 20 40 80] [--examples ...] [--out DIR] [--markdown docs/maxmin.md]
+    python scripts/robot_p_study.py [--p 10 20 40 80] [--examples ...] [--out DIR] [--markdown docs/maxmin.md] [--figures DIR]
     python scripts/robot_p_study.py --from-json DIR/robot_p_study.json --markdown docs/maxmin.md
 
 Each row is one ``reproduce(p=p)``: Algorithm 3.1 from three starts (the best verified δ is
@@ -62,6 +62,7 @@ def main(argv=None) -> int:
     ap.add_argument("--from-json", default=None, help="do not solve: rebuild the tables from this JSON")
     ap.add_argument("--append", action="store_true", help="keep the rows already in DIR/robot_p_study.json")
     ap.add_argument("--code", default="", help="a label of the code version for the rows solved now")
+    ap.add_argument("--figures", default=None, help="save each solved trajectory with its obstacles (thesis Figs. 3.3-3.4) here")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -75,7 +76,14 @@ def main(argv=None) -> int:
         for name in args.examples:
             for p in args.p:
                 cpu = time.process_time()
-                rec, _ = get(name).reproduce(p=p)
+                rec, sol = get(name).reproduce(p=p)
+                if args.figures:
+                    from cpet.examples.robot_obstacles import OBSTACLES
+                    from cpet.plot_maxmin import robot_figure
+
+                    Path(args.figures).mkdir(parents=True, exist_ok=True)
+                    robot_figure(sol, OBSTACLES[:len(sol.extra["maxmin"]["min_clearance"])], Path(args.figures) / f"{name}_p{p}.png",
+                                 f"{name}, p = {p}: δ = {sol.cost:.5f}, T = {sol.switching_times[-1]:.5f}")
                 ex = rec["extra"]
                 rows = [r for r in rows if (r["example"], r["p"]) != (name, p)]
                 rows.append({"example": name, "p": p, "bisection": rec["value"], "epigraph_best": ex["epigraph_best"],

@@ -52,7 +52,7 @@ WC = -np.log(25.0 / 30.6) * 1e-12
 WD, WE = -8.02881e-8, 6.28083e-11
 # verify() tolerance of the hard constraints (γ(tf)).  Continuous downdraft: the ordinary 1e-6; the
 # RK4 grid (20 steps per interval) misses the DOP853 γ(tf) by ~6e-5 rad, which the terminal defect
-# correction (maxmin.correct_terminal_targets) removes.  As printed: B jumps at x = 4100, RK4 is only
+# correction (strategies/defect.py) removes.  As printed: B jumps at x = 4100, RK4 is only
 # first-order accurate across the jump (min h off by ~1 ft at 20 steps, 0.07 ft at 320 steps,
 # measured), and SLSQP on that model meets the re-simulated γ(tf) only to ~1e-4.
 TOL = {"continuous": 1e-6, "as-printed": 1e-4}

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
-
-from dataclasses import replace
 
 from .base import NLP, BestIterate, NLPResult, NumericalFailure, locate_nonfinite
 

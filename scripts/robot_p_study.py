@@ -82,7 +82,7 @@ def main(argv=None) -> int:
                     from cpet.plot_maxmin import robot_figure
 
                     Path(args.figures).mkdir(parents=True, exist_ok=True)
-                    robot_figure(sol, OBSTACLES[:len(sol.extra["maxmin"]["min_clearance"])], Path(args.figures) / f"{name}_p{p}.png",
+                    robot_figure(sol, OBSTACLES[:get(name).options["n_obstacles"]], Path(args.figures) / f"{name}_p{p}.png",
                                  f"{name}, p = {p}: δ = {sol.cost:.5f}, T = {sol.switching_times[-1]:.5f}")
                 ex = rec["extra"]
                 rows = [r for r in rows if (r["example"], r["p"]) != (name, p)]

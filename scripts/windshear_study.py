@@ -19,6 +19,8 @@ from pathlib import Path
 
 from doc_sections import write_section
 
+from cpet.examples.abort_landing import DOWNDRAFTS
+
 
 REFERENCE = {
     "as-printed": "independent collocation (k = 1, α model, as printed; problems.md, reproduced by "
@@ -83,7 +85,7 @@ def main(argv=None) -> int:
     ap.add_argument("--figures", default=None)
     ap.add_argument("--from-json", default=None)
     ap.add_argument("--code", default="", help="a label of the code version, printed under the table")
-    ap.add_argument("--downdraft", default="continuous", choices=["continuous", "as-printed"],
+    ap.add_argument("--downdraft", default="continuous", choices=list(DOWNDRAFTS),
                     help="the sign of B(x) on 4100 ≤ x ≤ 4600 (cpet.examples.abort_landing.wind_B)")
     args = ap.parse_args(argv)
     out = Path(args.out)

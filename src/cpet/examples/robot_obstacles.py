@@ -72,13 +72,18 @@ def guesses(T_star: float):
     return [("min-time", sol.control_function()), ("omega=1", 1.0), ("omega=0.5", 0.5)]
 
 
+def algorithm_3_1(delta2: float, c0: float) -> ViolationAvoidance:
+    """The bisection settings of the robot examples: δ1 = 0, first trial δ2, bracketing step c0, rtol 1e-4."""
+    return ViolationAvoidance(delta1=0.0, delta2=delta2, c0=c0, rtol=1e-4)
+
+
 def solve_both(mm: MaxMin, grid: ControlGrid, guess, delta2: float, c0: float, nlp="slsqp"):
     """Bisection (Algorithm 3.1) and the epigraph form (ExactPenalty) from the same start.
 
     Returns (bisection Solution, epigraph Solution, CPU seconds of each).
     """
     t0 = time.process_time()
-    b = bisection(mm, grid, ViolationAvoidance(delta1=0.0, delta2=delta2, c0=c0, rtol=1e-4), nlp, guess=guess)
+    b = bisection(mm, grid, algorithm_3_1(delta2, c0), nlp, guess=guess)
     t1 = time.process_time()
     e = epigraph(mm, grid, None, nlp, guess=guess)
     t2 = time.process_time()
@@ -101,8 +106,7 @@ def run_starts(example, mm, grid, starts, nlp, delta2, c0, t_wall):
         b, e = best
     good_e = [r["epigraph"] for r in runs if r["epigraph_status"] == "SUCCESS"]
     w = warm_epigraph(mm, grid, b, nlp)
-    b, resumed = resume_if_beaten(mm, epigraph_grid(grid), b, w, ViolationAvoidance(delta1=0.0, delta2=delta2, c0=c0, rtol=1e-4),
-                                  nlp)
+    b, resumed = resume_if_beaten(mm, epigraph_grid(grid), b, w, algorithm_3_1(delta2, c0), nlp)
     extra = {"starts": runs, "epigraph_same_start": e.cost, "epigraph_best": max(good_e, default=None),
              "epigraph_warm": w.cost, "epigraph_warm_status": w.status.name, **resumed,
              "agreement_rel_best": abs(b.cost - max(good_e, default=np.nan)) / max(abs(b.cost), 1e-12),

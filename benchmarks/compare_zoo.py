@@ -1,0 +1,151 @@
+"""cpet against CasADi + IPOPT collocation on every problem of the zoo, side by side in one run.
+
+For each zoo problem, at the zoo's P, three rows run alternately ``--runs`` times (median
+reported), every run cold (cpet's structure cache cleared, CasADi's NLP rebuilt):
+
+* ``cpet equal``   ``solve(problem, ControlGrid(p=P, time_scaling=False))``: P equal
+  intervals, one constant control per interval — the parameterization of the baseline;
+* ``cpet default`` ``solve(problem, ControlGrid(p=P))``: what a user gets (time scaling on,
+  the start pipeline);
+* ``casadi``       the zoo's independent CasADi statement (``zoo_reference.SPECS``), Radau
+  collocation of degree 3 of the same piecewise-constant control, IPOPT with the exact
+  Hessian, on the coarsest mesh whose re-simulated control passes at 1e-6: n_sub = 1, 2, 4, …
+  elements per control interval, the first whose DOP853 re-simulation
+  (``zoo_reference.resimulate``) has path violation and terminal error ≤ 1e-6 (the mesh
+  search itself is not timed).
+
+Times are wall seconds of the whole call: cpet's build + solve + verify(); CasADi's
+transcription + ``nlpsol`` + solve (its re-simulation, which cpet's verify() corresponds to,
+is not counted).  Objectives are the re-simulated (verified) ones.
+
+    python benchmarks/compare_zoo.py --json benchmarks/results/compare_zoo.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import zoo_reference as zr  # noqa: E402
+from machine import machine_info  # noqa: E402
+
+import cpet.evaluate as cev  # noqa: E402
+from cpet import zoo  # noqa: E402
+from cpet.grid import ControlGrid  # noqa: E402
+from cpet.solve import solve  # noqa: E402
+
+PASS_TOL = 1e-6
+N_SUB_MAX = 64
+
+
+def _cold() -> None:
+    """Forget every compiled structure so that each run pays its build."""
+    cev.clear_cache()
+    try:
+        from cpet.nlp import ipopt
+
+        ipopt._SOLVERS.clear()
+    except (ImportError, AttributeError):
+        pass
+
+
+def run_cpet(name: str, time_scaling: bool) -> dict:
+    entry = zoo.get(name)
+    problem = entry.problem()
+    _cold()
+    start = time.perf_counter()
+    sol = solve(problem, ControlGrid(p=entry.P, time_scaling=time_scaling))
+    wall = time.perf_counter() - start
+    return {"seconds": wall, "objective": float(sol.cost), "max_violation": float(sol.max_violation),
+            "status": sol.status.name, "nit": int(sol.nit)}
+
+
+def run_casadi(name: str, n_sub: int) -> dict:
+    spec = zr.SPECS[name]
+    start = time.perf_counter()
+    res = zr.solve_once(spec, spec.P, n_sub, zr.first_guess(spec, spec.P))
+    wall = time.perf_counter() - start
+    check = zr.resimulate(spec, res["U"], res["T"], res["p"])
+    return {"seconds": wall, "objective": check["resimulated_cost"], "collocation_objective": res["objective"],
+            "max_violation": max(check["max_violation"], check["terminal_error"]), "status": res["status"],
+            "nit": res["iterations"], "n_sub": n_sub}
+
+
+def coarsest_mesh(name: str) -> tuple[int, list]:
+    """The smallest n_sub (1, 2, 4, …) whose re-simulated control passes at PASS_TOL."""
+    tried, n_sub = [], 1
+    while True:
+        r = run_casadi(name, n_sub)
+        tried.append({k: r[k] for k in ("n_sub", "objective", "max_violation", "status", "seconds")})
+        if r["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and r["max_violation"] <= PASS_TOL:
+            return n_sub, tried
+        if 2 * n_sub > N_SUB_MAX:
+            return n_sub, tried
+        n_sub *= 2
+
+
+def _median(runs: list[dict]) -> dict:
+    med = dict(sorted(runs, key=lambda r: r["seconds"])[len(runs) // 2])
+    med["seconds_all"] = [r["seconds"] for r in runs]
+    med["seconds"] = statistics.median(med["seconds_all"])
+    return med
+
+
+def compare(names, runs: int) -> list[dict]:
+    rows = []
+    for name in names:
+        n_sub, tried = coarsest_mesh(name)
+        results = {"cpet equal": [], "cpet default": [], "casadi": []}
+        for i in range(runs):
+            results["cpet equal"].append(run_cpet(name, False))
+            results["cpet default"].append(run_cpet(name, True))
+            results["casadi"].append(run_casadi(name, n_sub))
+            for method, rs in results.items():
+                r = rs[-1]
+                print(f"{name:30s} run {i + 1} {method:13s} {r['seconds']:8.3f} s  J {r['objective']:.9g}  "
+                      f"viol {r['max_violation']:.1e}  {r['status']}", flush=True)
+        row = {"problem": name, "P": zoo.get(name).P, "casadi_mesh_search": tried,
+               **{method: _median(rs) for method, rs in results.items()}}
+        row["ratio_equal"] = row["cpet equal"]["seconds"] / row["casadi"]["seconds"]
+        row["ratio_default"] = row["cpet default"]["seconds"] / row["casadi"]["seconds"]
+        rows.append(row)
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    head = ("| problem | P | CasADi n_sub | CasADi s | CasADi J | cpet equal s | J | ratio | "
+            "cpet default s | J | ratio |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
+    lines = []
+    for r in rows:
+        c, e, d = r["casadi"], r["cpet equal"], r["cpet default"]
+        lines.append(f"| {r['problem']} | {r['P']} | {c['n_sub']} | {c['seconds']:.3f} | {c['objective']:.9g} | "
+                     f"{e['seconds']:.3f} | {e['objective']:.9g} ({e['status']}) | {r['ratio_equal']:.2f} | "
+                     f"{d['seconds']:.3f} | {d['objective']:.9g} ({d['status']}) | {r['ratio_default']:.2f} |")
+    med_e = statistics.median(r["ratio_equal"] for r in rows)
+    med_d = statistics.median(r["ratio_default"] for r in rows)
+    return head + "\n".join(lines) + f"\n\nMedian time ratio cpet/CasADi: equal intervals {med_e:.2f}, default {med_d:.2f}.\n"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", help="write the results here")
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("problems", nargs="*", default=list(zoo.ZOO))
+    args = ap.parse_args(argv)
+    doc = {"benchmark": "compare_zoo", "runs": args.runs, "pass_tol": PASS_TOL, "machine": machine_info()}
+    doc["rows"] = compare(args.problems, args.runs)
+    print(markdown(doc["rows"]))
+    if args.json:
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        with open(args.json, "w") as fh:
+            json.dump(doc, fh, indent=1, default=float)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,12 +1,14 @@
-"""Concurrent solves: twenty solve() calls in threads give what sequential calls give, and the
-process's BLAS thread counts are what they were before."""
+"""Concurrent solves: twenty solve() calls in threads give, bit for bit, what sequential calls give,
+and the process's BLAS thread counts are what they were before."""
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from threadpoolctl import threadpool_info
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from cpet import ControlGrid, Problem, solve
+from cpet.nlp.slsqp import single_blas_thread
 
 
 def _problem(a: float) -> Problem:
@@ -21,14 +23,11 @@ def _blas_threads() -> list:
                   if i["user_api"] == "blas")
 
 
-def test_threaded_solves_agree_with_sequential_ones_and_leave_blas_threads_alone():
-    # Not bit for bit: under load, 20 concurrent solves of this p = 4 problem leave up to 4 of them
-    # 2.4e-7 away in z from the sequential ones (measured 2026-12-22; a single worker thread is
-    # bit-identical), i.e. SLSQP stops at another iterate within its tolerance.  The bound here is
-    # what SLSQP's convergence guarantees (ftol 1e-10 on a cost of order 1: z to ~1e-6, the cost to
-    # ~1e-10); a thread that corrupted another's arithmetic would break it.
+def test_threaded_solves_are_bit_identical_to_sequential_ones_and_leave_blas_threads_alone():
+    # Bit for bit: the sequential solves are the reference; a thread whose SLSQP step ran with a
+    # BLAS thread count other than one stopped at another iterate (2.4e-7 away in z).
     problems = [_problem(0.5 + 0.1 * (k % 5)) for k in range(20)]
-    grid = ControlGrid(p=4)
+    grid = ControlGrid(p=4, steps=20)
     before = _blas_threads()
     sequential = [solve(pb, grid, starts="single") for pb in problems]
     with ThreadPoolExecutor(max_workers=20) as pool:
@@ -36,5 +35,41 @@ def test_threaded_solves_agree_with_sequential_ones_and_leave_blas_threads_alone
     assert _blas_threads() == before
     for s, t in zip(sequential, threaded):
         assert s.success and t.success
-        np.testing.assert_allclose(t.z, s.z, rtol=0, atol=1e-6)
-        assert abs(t.cost - s.cost) <= 1e-10 * max(1.0, abs(s.cost))
+        assert np.array_equal(t.z, s.z) and t.cost == s.cost
+        assert (t.status, t.nit, t.nfev, t.njev) == (s.status, s.nit, s.nfev, s.njev)
+
+
+def test_overlapping_users_in_worker_threads_see_one_blas_thread_until_the_last_leaves():
+    # The interleaving that let concurrent solves compute with two BLAS threads: the main thread
+    # has set the count (threadpoolctl then ignores other threads' limits on a pthreads OpenBLAS),
+    # worker A enters, worker B enters, A leaves while B is still inside.
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = _blas_threads()
+        a_inside, b_inside, a_left = threading.Event(), threading.Event(), threading.Event()
+        seen = {}
+
+        def first():
+            with single_blas_thread():
+                seen["a"] = _counts()
+                a_inside.set()
+                b_inside.wait(10)
+            a_left.set()
+
+        def second():
+            a_inside.wait(10)
+            with single_blas_thread():
+                b_inside.set()
+                a_left.wait(10)
+                seen["b after a left"] = _counts()
+
+        workers = [threading.Thread(target=first), threading.Thread(target=second)]
+        for w in workers:
+            w.start()
+        for w in workers:
+            w.join(20)
+        assert seen and all(set(c) == {1} for c in seen.values()), seen
+        assert _blas_threads() == before
+
+
+def _counts() -> list:
+    return [n for _, _, n in _blas_threads()]

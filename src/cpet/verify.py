@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import ProblemError
 from .grid import Layout
-from .nlp.slsqp import blas_serial
+from .nlp.slsqp import single_blas_thread
 from .simulate import SimulationBudget, SimulationFailed, integrate_pieces
 from .verification import CanonicalCheck, ConstraintCheck, Verification, VerifySettings, WaypointCheck
 from .waypoints import waypoint_rows
@@ -125,7 +125,7 @@ def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: f
     y0 = np.concatenate([pb.x0, np.zeros(nq)])
     intervals = [(k, float(tau[k]), float(tau[k + 1])) for k in range(p)]
     settings = VerifySettings("DOP853", float(rtol), float(atol), int(points_per_unit), float(tol), float(budget))
-    with blas_serial():
+    with single_blas_thread():   # DOP853's steps call BLAS: one thread, whatever runs alongside
         return _verify_pieces(pb, layout, intervals, rhs_for, y0, tau, params, sig, settings, deadline)
 
 

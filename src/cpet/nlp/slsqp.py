@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import functools
+import itertools
 import threading
 import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import minimize
-from threadpoolctl import threadpool_limits
 
 from .. import interrupts
 from ..errors import OptionsError
@@ -20,109 +19,72 @@ from .base import NLP, BestIterate, NLPBackend, NLPResult, NLPStatus, NumericalF
 __all__ = ["SLSQP"]
 
 _BLAS_LOCK = threading.Lock()
-_BLAS_USERS = [0, None]   # active solves, the threadpool_limits object of the first
+_BLAS = {"users": 0, "restore": [], "per_thread": ()}   # active users; (setter, count) to put back; see below
 
 
 @contextlib.contextmanager
 def single_blas_thread():
-    """BLAS limited to one thread while any SLSQP solve runs, restored when the last one ends.
+    """BLAS limited to one thread while any SLSQP solve or verify() runs, restored when the last one ends.
 
-    ``threadpool_limits`` is process-global: entered and left by concurrent solves it
-    restored the thread count of whichever solve left first (threads then ran SLSQP with
-    different BLAS thread counts, and the process kept one thread).  Reference counted
-    under a lock, every concurrent solve runs with one thread, as a sequential one does.
-    OpenBLAS (≥ 0.3.27) also keeps a count per calling thread, which a thread other than the
-    main one does not take from the global setting: it is set to one for the calling thread
-    too (``_thread_local_blas``).  Concurrent solves are not bit-identical to sequential ones:
-    under load a few of twenty stop at another iterate within SLSQP's tolerance (2.4e-7 in z on
-    tests/test_threads.py's problem), while one worker thread reproduces the main thread's bits.
+    SLSQP's dense QPs call level-2 BLAS (dgemv, dtpmv, dtpsv) that OpenBLAS splits by its thread
+    count whatever the size, and a split changes the rounding of the sums: a step computed with
+    two threads differs in its last bits from one computed with one, and SLSQP then stops at
+    another iterate.  Every solve therefore runs with one BLAS thread, concurrent or not.  A
+    pthreads OpenBLAS (numpy's and scipy's wheels) has one count for the whole process: it is set
+    to one when the first concurrent user enters and restored when the last leaves, reference
+    counted under a lock, through the library's own ``openblas_set_num_threads`` (threadpoolctl
+    applies a pthreads OpenBLAS limit only from the thread that first set one and silently ignores
+    the others, and ``openblas_set_num_threads_local`` sets the same process-wide count there).
+    A library whose count is per thread (OpenBLAS on OpenMP) is limited in the calling thread.
     """
     with _BLAS_LOCK:
-        if _BLAS_USERS[0] == 0:
-            _BLAS_USERS[1] = threadpool_limits(limits=1, user_api="blas")
-        _BLAS_USERS[0] += 1
-        original = _BLAS_USERS[1].get_original_num_threads().get("blas") or 1
+        if _BLAS["users"] == 0:
+            _BLAS["restore"], _BLAS["per_thread"] = _limit_process_wide()
+        _BLAS["users"] += 1
+        per_thread = _BLAS["per_thread"]
+    previous = [(lib, lib.get_num_threads()) for lib in per_thread]
     try:
-        with _thread_local_blas(1):
-            yield
+        for lib, _ in previous:
+            lib.set_num_threads(1)
+        yield
     finally:
+        for lib, n in previous:
+            lib.set_num_threads(n)
         with _BLAS_LOCK:
-            _BLAS_USERS[0] -= 1
-            if _BLAS_USERS[0] == 0:
-                _BLAS_USERS[1].restore_original_limits()
-                _BLAS_USERS[1] = None
-                for set_local in _local_setters():   # the last solve leaves its thread as the process was
-                    set_local(max(int(original), 1))
+            _BLAS["users"] -= 1
+            if _BLAS["users"] == 0:
+                for set_count, n in _BLAS["restore"]:
+                    set_count(n)
+                _BLAS["restore"], _BLAS["per_thread"] = [], ()
 
 
-_SLSQP_LOCK = threading.RLock()
-
-
-@contextlib.contextmanager
-def _slsqp_held(held: list):
-    """SLSQP's own arithmetic one thread at a time (``held[0]`` says the lock is taken).
-
-    OpenBLAS limited to one thread computes in the calling thread, and concurrent callers
-    measurably disturbed each other's results (20 threaded solves of a p = 4 problem left
-    4 to 12 of them up to 1e-7 away from sequential ones; with the lock, under load, still up
-    to 4, 2.4e-7 away: the lock narrows the effect, it does not remove it).  The functionals are evaluated with the lock released
-    (``_slsqp_released``), so concurrent solves still overlap where their time goes.
-    """
-    with _SLSQP_LOCK:
-        held[0] = True
-        try:
-            yield
-        finally:
-            held[0] = False
-
-
-@contextlib.contextmanager
-def blas_serial():
-    """One BLAS thread and the SLSQP lock held: numpy/scipy linear algebra of a re-simulation
-    (``verify``) never runs alongside another thread's SLSQP step (see ``_slsqp_held``)."""
-    with single_blas_thread(), _SLSQP_LOCK:
-        yield
-
-
-@contextlib.contextmanager
-def _slsqp_released(held: list):
-    if not held[0]:
-        yield
-        return
-    _SLSQP_LOCK.release()
-    try:
-        yield
-    finally:
-        _SLSQP_LOCK.acquire()
-
-
-@contextlib.contextmanager
-def _thread_local_blas(n: int):
-    """OpenBLAS's per-thread count (``openblas_set_num_threads_local``) set to n for the calling
-    thread and restored after; libraries without that function are left alone."""
-    setters = _local_setters()
-    previous = [set_local(n) for set_local in setters]
-    try:
-        yield
-    finally:
-        for set_local, p in zip(setters, previous):
-            set_local(max(int(p), 1))
-
-
-@functools.lru_cache(maxsize=1)
-def _local_setters() -> tuple:
+def _limit_process_wide() -> tuple[list, tuple]:
+    """Every loaded BLAS with a process-wide count set to one: returns ((setter, original count), ...)
+    to restore, and the libraries whose count is per thread (left to the calling threads)."""
     from threadpoolctl import ThreadpoolController
 
-    out = []
-    for lib in ThreadpoolController().select(internal_api="openblas").lib_controllers:
-        for name in ("openblas_set_num_threads_local", f"{lib.prefix}_set_num_threads_local64_",
-                     f"{lib.prefix}_set_num_threads_local"):
-            fn = getattr(lib.dynlib, name, None)
-            if fn is not None:
-                fn.restype, fn.argtypes = ctypes.c_int, [ctypes.c_int]
-                out.append(fn)
-                break
-    return tuple(out)
+    restore, per_thread = [], []
+    for lib in ThreadpoolController().select(user_api="blas").lib_controllers:
+        if getattr(lib, "threading_layer", None) == "openmp":
+            per_thread.append(lib)
+            continue
+        n = lib.get_num_threads()
+        set_count = _openblas_setter(lib) if lib.internal_api == "openblas" else lib.set_num_threads
+        if n is None or set_count is None:
+            continue
+        set_count(1)
+        restore.append((set_count, max(int(n), 1)))
+    return restore, tuple(per_thread)
+
+
+def _openblas_setter(lib):
+    """OpenBLAS's own ``openblas_set_num_threads`` (with the prefix and suffix of its build)."""
+    for prefix, suffix in itertools.product(("", "scipy_"), ("", "64_", "_64")):
+        fn = getattr(lib.dynlib, f"{prefix}openblas_set_num_threads{suffix}", None)
+        if fn is not None:
+            fn.restype, fn.argtypes = None, [ctypes.c_int]
+            return fn
+    return None
 
 
 MAX_WORKSPACE_BYTES = 2 * 2**30
@@ -220,15 +182,13 @@ class SLSQP(NLPBackend):
         cache: dict = {}
         best = BestIterate(nlp)
         counts = {"nit": 0}
-        held = [False]
 
         def fj(z):
             interrupts.check()     # a Ctrl-C that CasADi's argument conversion swallowed
             key = z.tobytes()
             if key not in cache:
                 cache.clear()
-                with _slsqp_released(held):
-                    F, J = nlp.values_and_jacobian(z)
+                F, J = nlp.values_and_jacobian(z)
                 if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
                     raise NumericalFailure(z)
                 cache[key] = (F, J)
@@ -255,7 +215,7 @@ class SLSQP(NLPBackend):
         try:
             # SLSQP's QPs are small and dense: BLAS threads only add overhead (8x CPU measured
             # on a loaded 2-core machine) and make results depend on the thread count.
-            with warnings.catch_warnings(), single_blas_thread(), _slsqp_held(held):
+            with warnings.catch_warnings(), single_blas_thread():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 res = minimize(lambda c: G(c)[0][0] * scale, z0 / D, jac=lambda c: G(c)[1][0] * scale * D,
                                method="SLSQP", bounds=bounds, constraints=cons, callback=on_iter,

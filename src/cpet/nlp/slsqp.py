@@ -26,16 +26,20 @@ _BLAS = {"users": 0, "restore": [], "per_thread": ()}   # active users; (setter,
 def single_blas_thread():
     """BLAS limited to one thread while any SLSQP solve or verify() runs, restored when the last one ends.
 
-    SLSQP's dense QPs call level-2 BLAS (dgemv, dtpmv, dtpsv) that OpenBLAS splits by its thread
-    count whatever the size, and a split changes the rounding of the sums: a step computed with
-    two threads differs in its last bits from one computed with one, and SLSQP then stops at
-    another iterate.  Every solve therefore runs with one BLAS thread, concurrent or not.  A
-    pthreads OpenBLAS (numpy's and scipy's wheels) has one count for the whole process: it is set
-    to one when the first concurrent user enters and restored when the last leaves, reference
-    counted under a lock, through the library's own ``openblas_set_num_threads`` (threadpoolctl
-    applies a pthreads OpenBLAS limit only from the thread that first set one and silently ignores
-    the others, and ``openblas_set_num_threads_local`` sets the same process-wide count there).
+    SLSQP's steps call BLAS and LAPACK, and a step computed while OpenBLAS ran two threads can
+    differ in its last bits from one computed with one thread; SLSQP then stops at another
+    iterate (measured: 1 to 9 of 20 concurrent solves took a step 2e-16 to 3e-13 away from the
+    sequential one and ended up to 2.4e-7 away in z; none with ``OPENBLAS_NUM_THREADS=1``).
+    Every solve therefore runs with one BLAS thread, concurrent or not.  A pthreads OpenBLAS
+    (numpy's and scipy's wheels) has one count for the whole process: it is set to one when the
+    first concurrent user enters and restored when the last leaves, reference counted under a
+    lock, through the library's own ``openblas_set_num_threads``.  Not through threadpoolctl:
+    it applies a pthreads OpenBLAS limit only from the thread that first set one and silently
+    ignores the others; nor ``openblas_set_num_threads_local``: in a pthreads build it sets the
+    same process-wide count (saved and restored by each thread around its own solve, it put two
+    threads back while other solves ran).
     A library whose count is per thread (OpenBLAS on OpenMP) is limited in the calling thread.
+    scipy's SLSQP itself keeps its state in the arguments of each call and needs no lock.
     """
     with _BLAS_LOCK:
         if _BLAS["users"] == 0:
@@ -65,8 +69,8 @@ def _limit_process_wide() -> tuple[list, tuple]:
 
     restore, per_thread = [], []
     for lib in ThreadpoolController().select(user_api="blas").lib_controllers:
-        if getattr(lib, "threading_layer", None) == "openmp":
-            per_thread.append(lib)
+        if lib.internal_api == "openblas" and getattr(lib, "threading_layer", None) == "openmp":
+            per_thread.append(lib)          # threadpoolctl sets it with omp_set_num_threads: per thread
             continue
         n = lib.get_num_threads()
         set_count = _openblas_setter(lib) if lib.internal_api == "openblas" else lib.set_num_threads

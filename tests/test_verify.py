@@ -128,27 +128,26 @@ def test_after_one_stiff_interval_the_later_ones_start_with_radau():
     assert calls[0] < 2 * STIFF_NFEV            # DOP853's evaluation cap is paid once, not on every interval
 
 
-def test_a_solve_on_stiff_dynamics_verifies_its_answer_once():
+@pytest.mark.parametrize("inner_check", ["full", "screened"])
+def test_a_solve_on_stiff_dynamics_verifies_its_answer_once(inner_check, monkeypatch):
     """The final verify() of an iterate the strategy has just judged is not run again: one
-    re-simulation per start (measured: 8 Radau intervals, the judge called once)."""
+    re-simulation per start (measured: 8 Radau intervals, the re-simulation run once)."""
     import importlib
 
     solve_module = importlib.import_module("cpet.solve")   # the module (cpet.solve is also the function)
-
     calls = []
-    original = solve_module._verify
+    for name in ("cpet.verify", "cpet.screen"):
+        module = importlib.import_module(name)
+        original = module.resimulate
 
-    def counted(*a, **kw):
-        calls.append(1)
-        return original(*a, **kw)
+        def counted(*a, _original=original, **kw):
+            calls.append(1)
+            return _original(*a, **kw)
 
+        monkeypatch.setattr(module, "resimulate", counted)
     pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [-1e6 * (x[0] - u[0])], x0=[1.0],
                  T=1.0, running_cost=lambda t, x, u, p: x[0] ** 2 + u[0] ** 2, control_bounds=([-1.0], [1.0]))
-    solve_module._verify = counted
-    try:
-        sol = solve_module.solve(pb, ControlGrid(p=8, time_scaling=False), starts="single")
-    finally:
-        solve_module._verify = original
+    sol = solve_module.solve(pb, ControlGrid(p=8, time_scaling=False), starts="single", inner_check=inner_check)
     assert len(calls) == 1
     assert sol.status.name == "NUMERICAL" and "ControlGrid(steps=" in sol.message
     assert "Radau on 8 stiff intervals" in sol.verification.statement

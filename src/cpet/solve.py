@@ -102,6 +102,20 @@ class SolveContext:
         self._judged = (z, out)
         return out
 
+    def certify(self, z):
+        """The judge's full record of ``z`` (the final verify() of a Solution): ``verify(z)``, unless the
+        judge screens (``cpet.screen.ScreenedJudge``), whose ``certify`` gives verify()'s full record."""
+        full = getattr(self._judge, "certify", None)
+        if full is None:
+            return self.verify(z)
+        interrupts.check()
+        z = np.array(z, dtype=float)
+        start = time.perf_counter()
+        out = full(z)
+        self.verify_seconds += time.perf_counter() - start
+        self._judged = (z, out)
+        return out
+
     def record(self, step: OuterStep) -> None:
         if self.label:
             from dataclasses import replace
@@ -118,7 +132,7 @@ class SolveContext:
 
 def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp="slsqp", *, guess=None,
           tol: float = 1e-6, verify_points: int = 10_000, callback: Callable[[OuterStep], None] | None = None,
-          throw: bool = False, starts=None, client=None) -> Solution:
+          throw: bool = False, starts=None, client=None, inner_check: str = "screened") -> Solution:
     """Solve an optimal control problem by control parameterization.
 
     Parameters
@@ -139,14 +153,20 @@ def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp=
         start is recorded in ``Solution.starts``.  "single": one start from ``guess``.  An integer
         N: the default plus N random starts.  Or a ``cpet.starts.Starts``.
     client : a ``distributed.Client`` on which the random starts run.
+    inner_check : how the outer loop judges its steps (``cpet.screen``).  "screened" (default): a step
+        that a sparse subset of verify()'s dense points already shows violated is rejected on it;
+        every other step, and the returned Solution, gets verify()'s full certificate.  "full":
+        verify() in full at every step.  Both take the same steps to the same Solution: the screen
+        runs on verify()'s own re-simulation and finds the dense grid's maxima.
     """
     from .starts import solve_starts, starts_from
 
     _check_inputs(problem, grid, tol, verify_points, callback)
+    _check_inner_check(inner_check)
     grid = ControlGrid() if grid is None else grid
     strat, backend_, plan = strategy_from(strategy, problem), backend(nlp), starts_from(starts)
     _check_size(problem, grid, strat, backend_)
-    kw = dict(tol=tol, verify_points=verify_points, callback=callback)
+    kw = dict(tol=tol, verify_points=verify_points, callback=callback, inner_check=inner_check)
     with interrupts.guard():
         sol = solve_starts(problem, grid, strat, backend_, plan, guess, kw, client)
     if throw and not sol.success:
@@ -175,8 +195,16 @@ def _check_inputs(problem, grid, tol, verify_points, callback) -> None:
         raise OptionsError(f"callback: got {type(callback).__name__}; give a function of one OuterStep, or None.")
 
 
+def _check_inner_check(inner_check) -> None:
+    from .screen import INNER_CHECKS
+
+    if not isinstance(inner_check, str) or inner_check not in INNER_CHECKS:
+        raise OptionsError(f"inner_check: got {inner_check!r}; give 'screened' (the full verify() only where it "
+                           "decides, the default) or 'full' (the full verify() at every outer step).")
+
+
 def solve_once(problem: Problem, grid: ControlGrid, strat: Strategy, backend_, *, guess=None, tol: float = 1e-6,
-               verify_points: int = 10_000, callback=None, label: str = "") -> Solution:
+               verify_points: int = 10_000, callback=None, label: str = "", inner_check: str = "screened") -> Solution:
     """One start: compile, run the strategy from ``guess``, verify, assemble the Solution."""
     layout = grid.layout(problem, strat.n_extra)
     t0 = time.perf_counter()
@@ -190,10 +218,20 @@ def solve_once(problem: Problem, grid: ControlGrid, strat: Strategy, backend_, *
     lbz, ubz = layout.bounds()
     lbz[layout.slices["extra"]], ubz[layout.slices["extra"]] = elo, ehi
     z0 = initial_z(layout, guess, extra=eguess)
-    judge = lambda z: _verify(problem, layout, z, points_per_unit=verify_points, tol=tol)  # noqa: E731
+    judge = _judge(problem, layout, verify_points, tol, inner_check)
     ctx = SolveContext(problem, layout, evaluator, backend_, z0, lbz, ubz, tol, judge, layout.typical(), callback, label)
     outcome, seconds = run_strategy(strat, ctx)
     return assemble(ctx, strat, backend_, outcome, Timing(build=build, solve=seconds))
+
+
+def _judge(problem, layout, verify_points: int, tol: float, inner_check: str):
+    """The judge of the outer loop's steps: verify() in full, or screened (``cpet.screen``)."""
+    _check_inner_check(inner_check)
+    if inner_check == "screened":
+        from .screen import ScreenedJudge
+
+        return ScreenedJudge(problem, layout, points_per_unit=verify_points, tol=tol)
+    return lambda z: _verify(problem, layout, z, points_per_unit=verify_points, tol=tol)
 
 
 def run_strategy(strat: Strategy, ctx: SolveContext) -> tuple[Outcome, float]:
@@ -252,7 +290,7 @@ def _final_verification(ctx: SolveContext, outcome: Outcome) -> tuple[Outcome, V
     if outcome.status is not Status.INTERRUPTED:
         try:
             with interrupts.surfaced():
-                return outcome, ctx.verify(np.asarray(outcome.z, dtype=float))
+                return outcome, ctx.certify(np.asarray(outcome.z, dtype=float))
         except KeyboardInterrupt:
             outcome = interrupted_outcome(ctx)
     if ctx.best is not None and ctx.best[2] is not None and np.array_equal(ctx.best[0], outcome.z):

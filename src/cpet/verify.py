@@ -27,7 +27,8 @@ from .simulate import SimulationBudget, SimulationFailed, integrate_pieces
 from .verification import CanonicalCheck, ConstraintCheck, Verification, VerifySettings, WaypointCheck
 from .waypoints import waypoint_rows
 
-__all__ = ["verify", "path_values", "path_samples", "IntervalSamples", "BUDGET_SECONDS"]
+__all__ = ["verify", "resimulate", "certify", "Resimulation", "path_values", "path_samples", "IntervalSamples",
+           "BUDGET_SECONDS"]
 
 BUDGET_SECONDS = 20.0
 
@@ -108,6 +109,27 @@ def _augmented_rhs(pb, params, family, sig):
     return rhs_for, nq
 
 
+@dataclass(frozen=True)
+class Resimulation:
+    """verify()'s re-simulation of one control: the pieces (``cpet.simulate``) and what the sampled
+    check reads, or ``failed``, the record of a re-simulation that stopped early."""
+
+    problem: object
+    layout: Layout
+    tau: np.ndarray
+    sig: np.ndarray
+    params: np.ndarray
+    y0: np.ndarray
+    settings: VerifySettings
+    pieces: tuple = ()
+    failed: Verification | None = None
+
+    @property
+    def per_interval(self) -> int:
+        """Dense-grid points per control interval, both ends included (10⁴/p by default)."""
+        return max(2, math.ceil(self.settings.points_per_unit / self.layout.grid.p) + 1)
+
+
 def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: float = 1e-10,
            atol: float = 1e-12, tol: float = 1e-6, budget: float = BUDGET_SECONDS) -> Verification:
     """Re-simulate control z and check every constraint; return the Verification record.
@@ -116,6 +138,14 @@ def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: f
     ``budget`` bounds the wall-clock seconds: past it the record is a failed one saying so.
     DOP853 gives way to Radau on an interval where it needs too many steps (``simulate``).
     """
+    with blas_serial():
+        return certify(resimulate(problem, layout, z, points_per_unit=points_per_unit, rtol=rtol, atol=atol,
+                                  tol=tol, budget=budget))
+
+
+def resimulate(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: float = 1e-10,
+               atol: float = 1e-12, tol: float = 1e-6, budget: float = BUDGET_SECONDS) -> Resimulation:
+    """The re-simulation of verify() (its arguments), without the sampled check (``certify``)."""
     z = _decision_vector(layout, z)
     deadline = time.monotonic() + float(budget)
     tau, sig = layout.switching_times(z), layout.sigma_matrix(z)
@@ -125,30 +155,40 @@ def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: f
     y0 = np.concatenate([pb.x0, np.zeros(nq)])
     intervals = [(k, float(tau[k]), float(tau[k + 1])) for k in range(p)]
     settings = VerifySettings("DOP853", float(rtol), float(atol), int(points_per_unit), float(tol), float(budget))
-    with blas_serial():
-        return _verify_pieces(pb, layout, intervals, rhs_for, y0, tau, params, sig, settings, deadline)
-
-
-def _verify_pieces(pb, layout, intervals, rhs_for, y0, tau, params, sig, settings, deadline) -> Verification:
-    """The re-simulation and the sampled check of ``verify`` (its settings and deadline given)."""
-    rtol, atol, budget, points_per_unit, p = settings.rtol, settings.atol, settings.budget, settings.points_per_unit, len(intervals)
+    out = Resimulation(pb, layout, tau, sig, params, y0, settings)
     try:
-        pieces = integrate_pieces(intervals, rhs_for, y0, rtol=rtol, atol=atol, deadline=deadline)
+        pieces = integrate_pieces(intervals, rhs_for, y0, rtol=settings.rtol, atol=settings.atol, deadline=deadline)
     except SimulationFailed as exc:
         where = ", ".join(f"{name}={v:.4g}" for name, v in zip(pb.states, exc.y[:pb.n]))
         message = (f"re-simulation failed on the interval starting at t = {exc.t0:.6g}: {exc} "
                    f"(stopped at t = {exc.t_stop:.6g} with {where})")
-        return Verification.failed(message, exc.nfev, settings)
+        return replace(out, failed=Verification.failed(message, exc.nfev, settings))
     except SimulationBudget as exc:
-        return Verification.failed(f"verify() budget of {budget:g} s ran out ({exc}); raise verify's budget or "
-                                   "check the dynamics for stiffness", 0, settings)
+        return replace(out, failed=Verification.failed(f"verify() budget of {settings.budget:g} s ran out ({exc}); "
+                                                       "raise verify's budget or check the dynamics for stiffness",
+                                                       0, settings))
     radau = sum(pc.method != "DOP853" for pc in pieces)
     if radau:
         settings = replace(settings, method=f"DOP853 (Radau on {radau} stiff interval{'s' * (radau > 1)})")
-    worst = _sample_path(pb, layout.family, sig, params, pieces, max(2, math.ceil(points_per_unit / p) + 1))
-    y = pieces[-1].y_end if pieces else y0
-    ver = _report(pb, y, tau, params, worst, sum(pc.nfev for pc in pieces), settings)
-    return _with_waypoints(ver, pb, layout, pieces, y0, tau, params)
+    return replace(out, pieces=tuple(pieces), settings=settings)
+
+
+def certify(resim: Resimulation) -> Verification:
+    """verify()'s record of a re-simulation: every constraint on the dense grid with its between-sample
+    bound (Lemma 3.1, ``cpet.bounds``), the cost, the terminal errors, the canonical constraints."""
+    if resim.failed is not None:
+        return resim.failed
+    pb, layout = resim.problem, resim.layout
+    worst = _sample_path(pb, layout.family, resim.sig, resim.params, resim.pieces, resim.per_interval)
+    return checked(resim, worst)
+
+
+def checked(resim: Resimulation, worst: dict) -> Verification:
+    """The record of a finished re-simulation given its path constraints' checks ``worst``."""
+    pieces, pb = resim.pieces, resim.problem
+    y = pieces[-1].y_end if pieces else resim.y0
+    ver = _report(pb, y, resim.tau, resim.params, worst, sum(pc.nfev for pc in pieces), resim.settings)
+    return _with_waypoints(ver, pb, resim.layout, pieces, resim.y0, resim.tau, resim.params)
 
 
 def _with_waypoints(ver: Verification, pb, layout: Layout, pieces, y0, tau, params) -> Verification:

@@ -170,14 +170,14 @@ import importlib
 import numpy as np
 from cpet import ControlGrid, Problem, solve
 
-solve_module = importlib.import_module("cpet.solve")
-original = solve_module._verify
+for name in ("cpet.verify", "cpet.screen"):     # the re-simulation of the full and of the screened check
+    module = importlib.import_module(name)
 
-def announced(*args, **kw):
-    print("VERIFY", file=sys.stderr, flush=True)
-    return original(*args, **kw)
+    def announced(*args, _original=module.resimulate, **kw):
+        print("VERIFY", file=sys.stderr, flush=True)
+        return _original(*args, **kw)
 
-solve_module._verify = announced
+    module.resimulate = announced
 
 # A fast forcing term (sin 800t over 30 s): DOP853 at rtol 1e-10 needs ~10^5 steps for the
 # certificate, seconds on any machine, while the NLP's RK4 does not resolve it and solves at once.

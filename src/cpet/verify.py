@@ -85,8 +85,15 @@ def _decision_vector(layout: Layout, z) -> np.ndarray:
     return z
 
 
+def _floats(fn, *args) -> np.ndarray:
+    """fn(*args) as a flat float array; NaN/inf are not warned about when the caller runs under
+    ``np.errstate(all="ignore")`` (the re-simulation does, once for all its evaluations)."""
+    return np.asarray(fn(*args), dtype=float).reshape(-1)
+
+
 def _augmented_rhs(pb, params, family, sig):
-    """rhs_for(k, t0, t1): dy/dt = (f, L0, L_i) on interval k with the family's u(t)."""
+    """rhs_for(k, t0, t1): dy/dt = (f, L0, L_i) on interval k with the family's u(t) (to be integrated
+    under ``np.errstate(all="ignore")``: NaN/inf are judged by verify(), not warned about)."""
     running = [pb.running_cost] + [c.running for c in pb.canonical]
     integrands = [(i, fn) for i, fn in enumerate(running) if fn is not None]
     n, nq = pb.n, len(running)
@@ -101,8 +108,8 @@ def _augmented_rhs(pb, params, family, sig):
             x, u = yy[:n], u_of(t)
             dq = np.zeros(nq)
             for i, fn in integrands:
-                dq[i] = _call(fn, t, x, u, params)[0]
-            return np.concatenate([_call(pb.dynamics, t, x, u, params), dq])
+                dq[i] = _floats(fn, t, x, u, params)[0]
+            return np.concatenate([_floats(pb.dynamics, t, x, u, params), dq])
 
         return rhs
 
@@ -157,7 +164,8 @@ def resimulate(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rto
     settings = VerifySettings("DOP853", float(rtol), float(atol), int(points_per_unit), float(tol), float(budget))
     out = Resimulation(pb, layout, tau, sig, params, y0, settings)
     try:
-        pieces = integrate_pieces(intervals, rhs_for, y0, rtol=settings.rtol, atol=settings.atol, deadline=deadline)
+        with np.errstate(all="ignore"):
+            pieces = integrate_pieces(intervals, rhs_for, y0, rtol=settings.rtol, atol=settings.atol, deadline=deadline)
     except SimulationFailed as exc:
         where = ", ".join(f"{name}={v:.4g}" for name, v in zip(pb.states, exc.y[:pb.n]))
         message = (f"re-simulation failed on the interval starting at t = {exc.t0:.6g}: {exc} "
@@ -276,8 +284,9 @@ def path_samples(problem, layout: Layout, z, *, points_per_unit: int = 10_000, r
     params, p = z[layout.slices["params"]], layout.grid.p
     rhs_for, nq = _augmented_rhs(problem, params, layout.family, sig)
     y0 = np.concatenate([problem.x0, np.zeros(nq)])
-    pieces = integrate_pieces([(k, float(tau[k]), float(tau[k + 1])) for k in range(p)], rhs_for, y0, rtol=rtol,
-                              atol=atol, deadline=time.monotonic() + float(budget))
+    with np.errstate(all="ignore"):
+        pieces = integrate_pieces([(k, float(tau[k]), float(tau[k + 1])) for k in range(p)], rhs_for, y0, rtol=rtol,
+                                  atol=atol, deadline=time.monotonic() + float(budget))
     per_interval = max(2, math.ceil(points_per_unit / p) + 1)
     return list(_interval_samples(problem, layout.family, sig, params, pieces, per_interval))
 

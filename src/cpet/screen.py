@@ -13,7 +13,8 @@ dense grid in every cell that may hold the maximum:
 M the largest screened value of g over all intervals and D the interval's largest second
 difference |g(s_j+1) − 2 g(s_j) + g(s_j−1)| — eight times the linear-interpolation error
 M2 Δ²/8 that D estimates (the same assumption as the certificate's: |g̈| does not peak between
-samples).  The screened maximum is then the dense grid's maximum, at the same point.  A cell
+samples).  The screened maximum is then the dense grid's maximum, at the same point (where the
+assumption fails it is lower, never higher: the screened points are dense points).  A cell
 with a non-finite value, and every interval with fewer than three screened points, is sampled
 in full.
 

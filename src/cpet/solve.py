@@ -156,8 +156,10 @@ def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp=
     inner_check : how the outer loop judges its steps (``cpet.screen``).  "screened" (default): a step
         that a sparse subset of verify()'s dense points already shows violated is rejected on it;
         every other step, and the returned Solution, gets verify()'s full certificate.  "full":
-        verify() in full at every step.  Both take the same steps to the same Solution: the screen
-        runs on verify()'s own re-simulation and finds the dense grid's maxima.
+        verify() in full at every step.  Both take the same steps to the same Solution as long as the
+        screen finds the dense grid's maxima (it runs on verify()'s own re-simulation; it did on every
+        example of ``benchmarks/inner_check.py``); a maximum it misses can only lower a rejected
+        step's recorded violation, never accept a step.
     """
     from .starts import solve_starts, starts_from
 

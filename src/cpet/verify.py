@@ -7,7 +7,10 @@ time (``cpet.simulate``).  Each continuous constraint is checked on a dense grid
 (default 10⁴ points per unit of scaled time s, i.e. 10⁴/p per interval, both ends
 of every interval included), which is the dense-grid feasibility check of
 Remark 5.7.  The cost, the terminal errors and the canonical constraints are
-recomputed.  The result is a :class:`cpet.verification.Verification`.  ``path_samples`` gives
+recomputed.  The result is a :class:`cpet.verification.Verification`.  ``verify`` is
+``certify(resimulate(...))``: the re-simulation and the dense check, apart so that the screened
+inner check of the outer loops (``cpet.screen``) can check the same re-simulation more sparsely
+first.  ``path_samples`` gives
 the same re-simulation's dense samples themselves (the attainability tests of the bisection
 integrate over them).
 """

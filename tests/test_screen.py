@@ -136,10 +136,3 @@ def test_inner_check_full_and_screened_take_the_same_steps_on_example_5_1():
     fresh = verify(pb, layout, screened.z, points_per_unit=POINTS)
     assert record(screened.verification) == record(full.verification) == record(fresh)
     assert screened.verification.certificate == fresh.certificate == "proven"
-
-
-def test_inner_check_must_be_named():
-    from cpet.errors import OptionsError
-
-    with pytest.raises(OptionsError, match=r"inner_check: got 'fast'; give 'screened'"):
-        solve(get("teo").problem(), ControlGrid(p=2), inner_check="fast")

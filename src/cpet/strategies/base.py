@@ -59,7 +59,8 @@ class Context(Protocol):
         """One NLP solve of the strategy's functionals (or of ``evaluator``'s) with numbers w from z0."""
 
     def verify(self, z) -> Verification:
-        """verify() of decision vector z."""
+        """verify() of decision vector z; with the screened inner check (``cpet.screen``, the default) a z
+        found violated on the screen gets the screened record: verify()'s numbers, no between-sample bound."""
 
     def record(self, step: OuterStep) -> None:
         """Record one outer step (it reaches Solution.outer and the progress callback)."""

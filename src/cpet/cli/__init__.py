@@ -52,6 +52,9 @@ def _solver_options(p) -> None:
     p.add_argument("--p", type=_positive_int, metavar="N", help="number of control intervals (overrides the default grid)")
     p.add_argument("--strategy", metavar="NAME", help=", ".join(STRATEGIES))
     p.add_argument("--nlp", metavar="NAME", help=f"NLP backend: {', '.join(BACKENDS)} (default {next(iter(BACKENDS))})")
+    p.add_argument("--inner-check", choices=("screened", "full"), default="screened",
+                   help="how the outer loop judges its steps: screened (the full verify() only where it decides, "
+                        "the default) or full (the full verify() at every step); the same result either way")
 
 
 def build_parser() -> argparse.ArgumentParser:

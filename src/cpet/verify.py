@@ -7,7 +7,10 @@ time (``cpet.simulate``).  Each continuous constraint is checked on a dense grid
 (default 10⁴ points per unit of scaled time s, i.e. 10⁴/p per interval, both ends
 of every interval included), which is the dense-grid feasibility check of
 Remark 5.7.  The cost, the terminal errors and the canonical constraints are
-recomputed.  The result is a :class:`cpet.verification.Verification`.  ``path_samples`` gives
+recomputed.  The result is a :class:`cpet.verification.Verification`.  ``verify`` is
+``certify(resimulate(...))``: the re-simulation and the dense check, apart so that the screened
+inner check of the outer loops (``cpet.screen``) can check the same re-simulation more sparsely
+first.  ``path_samples`` gives
 the same re-simulation's dense samples themselves (the attainability tests of the bisection
 integrate over them).
 """
@@ -27,7 +30,8 @@ from .simulate import SimulationBudget, SimulationFailed, integrate_pieces
 from .verification import CanonicalCheck, ConstraintCheck, Verification, VerifySettings, WaypointCheck
 from .waypoints import waypoint_rows
 
-__all__ = ["verify", "path_values", "path_samples", "IntervalSamples", "BUDGET_SECONDS"]
+__all__ = ["verify", "resimulate", "certify", "Resimulation", "path_values", "path_samples", "IntervalSamples",
+           "BUDGET_SECONDS"]
 
 BUDGET_SECONDS = 20.0
 
@@ -84,8 +88,15 @@ def _decision_vector(layout: Layout, z) -> np.ndarray:
     return z
 
 
+def _floats(fn, *args) -> np.ndarray:
+    """fn(*args) as a flat float array; NaN/inf are not warned about when the caller runs under
+    ``np.errstate(all="ignore")`` (the re-simulation does, once for all its evaluations)."""
+    return np.asarray(fn(*args), dtype=float).reshape(-1)
+
+
 def _augmented_rhs(pb, params, family, sig):
-    """rhs_for(k, t0, t1): dy/dt = (f, L0, L_i) on interval k with the family's u(t)."""
+    """rhs_for(k, t0, t1): dy/dt = (f, L0, L_i) on interval k with the family's u(t) (to be integrated
+    under ``np.errstate(all="ignore")``: NaN/inf are judged by verify(), not warned about)."""
     running = [pb.running_cost] + [c.running for c in pb.canonical]
     integrands = [(i, fn) for i, fn in enumerate(running) if fn is not None]
     n, nq = pb.n, len(running)
@@ -100,12 +111,33 @@ def _augmented_rhs(pb, params, family, sig):
             x, u = yy[:n], u_of(t)
             dq = np.zeros(nq)
             for i, fn in integrands:
-                dq[i] = _call(fn, t, x, u, params)[0]
-            return np.concatenate([_call(pb.dynamics, t, x, u, params), dq])
+                dq[i] = _floats(fn, t, x, u, params)[0]
+            return np.concatenate([_floats(pb.dynamics, t, x, u, params), dq])
 
         return rhs
 
     return rhs_for, nq
+
+
+@dataclass(frozen=True)
+class Resimulation:
+    """verify()'s re-simulation of one control: the pieces (``cpet.simulate``) and what the sampled
+    check reads, or ``failed``, the record of a re-simulation that stopped early."""
+
+    problem: object
+    layout: Layout
+    tau: np.ndarray
+    sig: np.ndarray
+    params: np.ndarray
+    y0: np.ndarray
+    settings: VerifySettings
+    pieces: tuple = ()
+    failed: Verification | None = None
+
+    @property
+    def per_interval(self) -> int:
+        """Dense-grid points per control interval, both ends included (10⁴/p by default)."""
+        return max(2, math.ceil(self.settings.points_per_unit / self.layout.grid.p) + 1)
 
 
 def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: float = 1e-10,
@@ -116,6 +148,14 @@ def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: f
     ``budget`` bounds the wall-clock seconds: past it the record is a failed one saying so.
     DOP853 gives way to Radau on an interval where it needs too many steps (``simulate``).
     """
+    with single_blas_thread():   # DOP853's steps and the dense check call BLAS: one thread, whatever runs alongside
+        return certify(resimulate(problem, layout, z, points_per_unit=points_per_unit, rtol=rtol, atol=atol,
+                                  tol=tol, budget=budget))
+
+
+def resimulate(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: float = 1e-10,
+               atol: float = 1e-12, tol: float = 1e-6, budget: float = BUDGET_SECONDS) -> Resimulation:
+    """The re-simulation of verify() (its arguments), without the sampled check (``certify``)."""
     z = _decision_vector(layout, z)
     deadline = time.monotonic() + float(budget)
     tau, sig = layout.switching_times(z), layout.sigma_matrix(z)
@@ -125,30 +165,41 @@ def verify(problem, layout: Layout, z, *, points_per_unit: int = 10_000, rtol: f
     y0 = np.concatenate([pb.x0, np.zeros(nq)])
     intervals = [(k, float(tau[k]), float(tau[k + 1])) for k in range(p)]
     settings = VerifySettings("DOP853", float(rtol), float(atol), int(points_per_unit), float(tol), float(budget))
-    with single_blas_thread():   # DOP853's steps call BLAS: one thread, whatever runs alongside
-        return _verify_pieces(pb, layout, intervals, rhs_for, y0, tau, params, sig, settings, deadline)
-
-
-def _verify_pieces(pb, layout, intervals, rhs_for, y0, tau, params, sig, settings, deadline) -> Verification:
-    """The re-simulation and the sampled check of ``verify`` (its settings and deadline given)."""
-    rtol, atol, budget, points_per_unit, p = settings.rtol, settings.atol, settings.budget, settings.points_per_unit, len(intervals)
+    out = Resimulation(pb, layout, tau, sig, params, y0, settings)
     try:
-        pieces = integrate_pieces(intervals, rhs_for, y0, rtol=rtol, atol=atol, deadline=deadline)
+        with np.errstate(all="ignore"), single_blas_thread():
+            pieces = integrate_pieces(intervals, rhs_for, y0, rtol=settings.rtol, atol=settings.atol, deadline=deadline)
     except SimulationFailed as exc:
         where = ", ".join(f"{name}={v:.4g}" for name, v in zip(pb.states, exc.y[:pb.n]))
         message = (f"re-simulation failed on the interval starting at t = {exc.t0:.6g}: {exc} "
                    f"(stopped at t = {exc.t_stop:.6g} with {where})")
-        return Verification.failed(message, exc.nfev, settings)
+        return replace(out, failed=Verification.failed(message, exc.nfev, settings))
     except SimulationBudget as exc:
-        return Verification.failed(f"verify() budget of {budget:g} s ran out ({exc}); raise verify's budget or "
-                                   "check the dynamics for stiffness", 0, settings)
+        return replace(out, failed=Verification.failed(f"verify() budget of {settings.budget:g} s ran out ({exc}); "
+                                                       "raise verify's budget or check the dynamics for stiffness",
+                                                       0, settings))
     radau = sum(pc.method != "DOP853" for pc in pieces)
     if radau:
         settings = replace(settings, method=f"DOP853 (Radau on {radau} stiff interval{'s' * (radau > 1)})")
-    worst = _sample_path(pb, layout.family, sig, params, pieces, max(2, math.ceil(points_per_unit / p) + 1))
-    y = pieces[-1].y_end if pieces else y0
-    ver = _report(pb, y, tau, params, worst, sum(pc.nfev for pc in pieces), settings)
-    return _with_waypoints(ver, pb, layout, pieces, y0, tau, params)
+    return replace(out, pieces=tuple(pieces), settings=settings)
+
+
+def certify(resim: Resimulation) -> Verification:
+    """verify()'s record of a re-simulation: every constraint on the dense grid with its between-sample
+    bound (Lemma 3.1, ``cpet.bounds``), the cost, the terminal errors, the canonical constraints."""
+    if resim.failed is not None:
+        return resim.failed
+    pb, layout = resim.problem, resim.layout
+    worst = _sample_path(pb, layout.family, resim.sig, resim.params, resim.pieces, resim.per_interval)
+    return checked(resim, worst)
+
+
+def checked(resim: Resimulation, worst: dict) -> Verification:
+    """The record of a finished re-simulation given its path constraints' checks ``worst``."""
+    pieces, pb = resim.pieces, resim.problem
+    y = pieces[-1].y_end if pieces else resim.y0
+    ver = _report(pb, y, resim.tau, resim.params, worst, sum(pc.nfev for pc in pieces), resim.settings)
+    return _with_waypoints(ver, pb, resim.layout, pieces, resim.y0, resim.tau, resim.params)
 
 
 def _with_waypoints(ver: Verification, pb, layout: Layout, pieces, y0, tau, params) -> Verification:
@@ -236,8 +287,9 @@ def path_samples(problem, layout: Layout, z, *, points_per_unit: int = 10_000, r
     params, p = z[layout.slices["params"]], layout.grid.p
     rhs_for, nq = _augmented_rhs(problem, params, layout.family, sig)
     y0 = np.concatenate([problem.x0, np.zeros(nq)])
-    pieces = integrate_pieces([(k, float(tau[k]), float(tau[k + 1])) for k in range(p)], rhs_for, y0, rtol=rtol,
-                              atol=atol, deadline=time.monotonic() + float(budget))
+    with np.errstate(all="ignore"):
+        pieces = integrate_pieces([(k, float(tau[k]), float(tau[k + 1])) for k in range(p)], rhs_for, y0, rtol=rtol,
+                                  atol=atol, deadline=time.monotonic() + float(budget))
     per_interval = max(2, math.ceil(points_per_unit / p) + 1)
     return list(_interval_samples(problem, layout.family, sig, params, pieces, per_interval))
 

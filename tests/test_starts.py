@@ -47,7 +47,8 @@ def test_a_time_scaled_answer_is_never_worse_than_the_equal_interval_one():
 
 
 def test_starts_options():
-    assert starts_from(None) == Starts() and starts_from("single") == Starts(equal=False, warm=False, fallback=False)
+    assert starts_from(None) == Starts()
+    assert starts_from("single") == Starts(equal=False, warm=False, fallback=False, polish=False)
     assert starts_from(3).random == 3
     with pytest.raises(cpet.OptionsError, match=r"starts: got 'all'"):
         starts_from("all")
@@ -55,6 +56,10 @@ def test_starts_options():
         Starts(random=-1)
     with pytest.raises(cpet.OptionsError, match="no start is left"):
         Starts(cold=False, equal=False)
+    with pytest.raises(cpet.OptionsError, match=r"Starts.polish: got 'yes'; give True or False"):
+        Starts(polish="yes")
+    with pytest.raises(cpet.OptionsError, match=r"Starts.warm: got 1; give True or False"):
+        Starts(warm=1)
 
 
 def test_single_start_and_random_starts_are_recorded():
@@ -86,22 +91,71 @@ def _cheap_nlp(maxiter):
     return cpet.SLSQP(maxiter=maxiter)
 
 
+def _decay(p: int = 5):
+    """x' = u − x, x(0) = 1, min ∫_0^1 x² + u² dt: no constraint at all, every point verifies."""
+    return Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0] - x[0]], x0=[1.0], T=1.0,
+                   running_cost=lambda t, x, u, p: x[0] ** 2 + u[0] ** 2)
+
+
+def _decay_sampled_optimum(p: int, T: float = 1.0) -> float:
+    """The optimum of ``_decay`` over controls constant on p equal intervals, by hand: with u_k on an
+    interval of length h, x_{k+1} = e^{-h} x_k + (1 − e^{-h}) u_k, and the interval's cost is
+    x_k² (1 − e^{-2h})/2 + 2 x_k u_k [(1 − e^{-h}) − (1 − e^{-2h})/2] + u_k² [h − 2(1 − e^{-h}) + (1 − e^{-2h})/2 + h]
+    (closed-form integrals of the exact solution): a quadratic in u solved by one linear system."""
+    h = T / p
+    a, b = np.exp(-h), 1 - np.exp(-h)
+    cxx, cxu = (1 - a * a) / 2, 2 * (b - (1 - a * a) / 2)
+    cuu = h - 2 * b + (1 - a * a) / 2 + h
+    s = a ** np.arange(p)                                    # x = s·x0 + M u, x0 = 1
+    M = np.array([[a ** (k - 1 - j) * b if j < k else 0.0 for j in range(p)] for k in range(p)])
+    Q = cxx * M.T @ M + 0.5 * cxu * (M + M.T) + cuu * np.eye(p)
+    q = 2 * cxx * M.T @ s + cxu * s
+    u = np.linalg.solve(2 * Q, -q)
+    return float(u @ Q @ u + q @ u + cxx * s @ s)
+
+
 def test_feasible_not_success_when_the_nlp_did_not_converge():
-    """No constraint at all: every point verifies; SLSQP stopped after one iteration has not converged."""
-    pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0] - x[0]], x0=[1.0], T=1.0,
-                 running_cost=lambda t, x, u, p: x[0] ** 2 + u[0] ** 2)
-    sol = solve(pb, ControlGrid(p=5, time_scaling=False), nlp=_cheap_nlp(1))
+    """SLSQP stopped after one iteration has not converged: FEASIBLE (one start, no polish)."""
+    pb = _decay()
+    sol = solve(pb, ControlGrid(p=5, time_scaling=False), nlp=_cheap_nlp(1), starts="single")
     assert sol.status is Status.FEASIBLE and not sol.success
     assert sol.outer[-1].nlp_status is NLPStatus.MAX_ITER and "Iteration limit" in sol.message
     done = solve(pb, ControlGrid(p=5, time_scaling=False))
     assert done.status is Status.SUCCESS and done.outer[-1].nlp_status is NLPStatus.CONVERGED
 
 
+def test_polish_continues_a_start_stopped_at_the_iteration_limit():
+    """SLSQP stopped after one iteration (FEASIBLE): the polish start continues from that point with IPOPT
+    and the exact Hessian, converges to the sampled-data optimum and is chosen; ``Starts(polish=False)``
+    keeps the FEASIBLE start."""
+    grid = ControlGrid(p=5, time_scaling=False)
+    reference = _decay_sampled_optimum(5)                    # 0.38634441279434 by hand (_decay_sampled_optimum)
+    sol = solve(_decay(), grid, nlp=_cheap_nlp(1))
+    assert [(s.label, s.status) for s in sol.starts] == [("single", "FEASIBLE"), ("polish", "SUCCESS")]
+    assert sol.starts[1].chosen and sol.status is Status.SUCCESS and sol.nlp == "ipopt"
+    assert "continued from start single [start polish, best of 2]" in sol.message
+    assert sol.starts[0].cost > reference * (1 + 1e-4)        # the stopped start is measurably above
+    assert sol.cost == pytest.approx(reference, rel=1e-9)     # RK4 on 5 intervals: 1e-13 measured
+    assert {step.label for step in sol.outer} == {"polish"}
+    off = solve(_decay(), grid, nlp=_cheap_nlp(1), starts=Starts(polish=False))
+    assert off.status is Status.FEASIBLE and off.starts == ()
+
+
+def test_polish_does_not_run_when_the_best_start_succeeded():
+    """A SUCCESS winner is returned as it is: no polish start is recorded or run (one NLP solve per start)."""
+    sol = solve(_decay(), ControlGrid(p=5, time_scaling=False))
+    assert sol.status is Status.SUCCESS and sol.starts == () and sol.nlp == "slsqp"
+    assert sol.cost == pytest.approx(_decay_sampled_optimum(5), rel=1e-9)
+    scaled = solve(double_integrator(), ControlGrid(p=4))
+    assert scaled.success and [s.label for s in scaled.starts] == ["cold", "equal", "warm"]
+
+
 def test_a_continuation_whose_last_nlp_did_not_converge_is_feasible_not_success():
     pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0,
                  control_bounds=(-2, 2), running_cost=lambda t, x, u, p: (x[0] - 1.0) ** 2 + 0.1 * u[0] ** 2,
                  path=[PathConstraint("cap", lambda t, x, u, p: x[0] - 0.5)])
-    sol = solve(pb, ControlGrid(p=4, time_scaling=False), cpet.ExactPenalty(max_outer=3), nlp=_cheap_nlp(2))
+    sol = solve(pb, ControlGrid(p=4, time_scaling=False), cpet.ExactPenalty(max_outer=3), nlp=_cheap_nlp(2),
+                starts="single")
     assert sol.status in (Status.FEASIBLE, Status.INFEASIBLE, Status.MAX_ITER, Status.NLP_FAILED)
     assert not sol.success                                   # no NLP converged: never SUCCESS
     good = solve(pb, ControlGrid(p=4, time_scaling=False), cpet.ExactPenalty())

@@ -12,7 +12,16 @@ rest: nothing moves whatever θ is).  The pipeline guards against both:
 * ``guess-equal``, ``guess-warm`` when no guess was given and ``equal`` did not verify: the
   same two from the constant control that violates the constraints least (``guess.pick_constant``);
 * ``random-i`` (``Starts.random``) the time-scaled problem from random decision vectors
-  within the bounds (``batch.random_starts``), on a Dask client when one is given.
+  within the bounds (``batch.random_starts``), on a Dask client when one is given;
+* ``polish`` (``Starts.polish``) when the best of the starts above is FEASIBLE — verified, but its
+  NLP stopped without converging (the iteration limit, a stalled line search, an outer budget
+  spent): the strategy's ``warm()`` run again from that point on the same grid, with IPOPT and
+  the exact Hessian of the Lagrangian (``cpet.hessian``, second-order adjoints of the step map)
+  in place of SLSQP's quasi-Newton model.  A badly conditioned time-scaled NLP (the zoo's
+  hypersensitive: intervals from 0.023 to 3.5 long) stalls SLSQP at 2000 iterations, 0.03 %
+  above the optimum; IPOPT with the exact Hessian converges from there in about 600 iterations.
+  It never runs when the best start is SUCCESS, so it cannot change a converged answer; its
+  result competes with the other starts under the rule below.
 
 The Solution returned is the start with the lowest verified cost (a FEASIBLE start, whose NLP
 did not converge, only when it beats every SUCCESS by more than ``FEASIBLE_GAIN``); every start is recorded in ``Solution.starts`` and its outer steps carry its label.
@@ -49,6 +58,8 @@ class Starts:
         control that violates the constraints least (``guess.pick_constant``).
     random : number of additional random starts.
     seed : seed of the random starts (the same seed gives the same starts).
+    polish : when the best start is FEASIBLE (verified, its NLP not converged), continue from it
+        with IPOPT and the exact Hessian (module docstring).
     """
 
     cold: bool = True
@@ -57,8 +68,12 @@ class Starts:
     fallback: bool = True
     random: int = 0
     seed: int = 0
+    polish: bool = True
 
     def __post_init__(self):
+        for name in ("cold", "equal", "warm", "fallback", "polish"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise OptionsError(f"Starts.{name}: got {getattr(self, name)!r}; give True or False.")
         if isinstance(self.random, bool) or not isinstance(self.random, (int, np.integer)) or self.random < 0:
             raise OptionsError(f"Starts.random: got {self.random!r}; give the number of random starts, an integer ≥ 0.")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
@@ -68,12 +83,12 @@ class Starts:
 
 
 def starts_from(value) -> Starts:
-    """``starts=`` of solve(): None or "pipeline" (the default), "single" (one cold start), an integer N
+    """``starts=`` of solve(): None or "pipeline" (the default), "single" (one cold start, no polish), an integer N
     (the pipeline plus N random starts), or a Starts."""
     if value is None or value == "pipeline":
         return Starts()
     if value == "single":
-        return Starts(equal=False, warm=False, fallback=False)
+        return Starts(equal=False, warm=False, fallback=False, polish=False)
     if isinstance(value, Starts):
         return value
     if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
@@ -86,8 +101,8 @@ def solve_starts(problem, grid, strat, backend_, starts: Starts, guess, kw: dict
     """Run the starts; return the best verified Solution with every start recorded."""
     from .solve import solve_once
 
-    def run(label, g, strategy=strat, on=grid):
-        sol = solve_once(problem, on, strategy, backend_, guess=g, label=label, **kw)
+    def run(label, g, strategy=strat, on=grid, nlp=backend_):
+        sol = solve_once(problem, on, strategy, nlp, guess=g, label=label, **kw)
         return label, sol
 
     done: list[tuple[str, Solution]] = []
@@ -103,7 +118,7 @@ def solve_starts(problem, grid, strat, backend_, starts: Starts, guess, kw: dict
 
 
 def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, client, run, done: list) -> Solution:
-    """The starts of ``starts`` in order (cold, equal, warm; the fallback; random), appended to ``done``.
+    """The starts of ``starts`` in order (cold, equal, warm; the fallback; random; polish), appended to ``done``.
 
     Without an equal-interval form of the problem (waypoints with a free horizon: fixed switching
     times cannot meet a fixed waypoint time while T moves) the time-scaled start runs alone."""
@@ -125,6 +140,8 @@ def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, c
             return _best(done)
     if starts.random:
         done += _random(problem, grid, strat, backend_, starts, kw, client)
+    if starts.polish and not _interrupted(done):
+        done += _polish(run, done, grid, strat, backend_)
     return _best(done)
 
 
@@ -168,6 +185,32 @@ def _warm(run, done, strat):
     if fixed is None or fixed.status in (Status.NUMERICAL, Status.INTERRUPTED):
         return None
     return run("warm", fixed, strategy=strat.warm())
+
+
+#: IPOPT's iteration limit in the polish start (the zoo's hypersensitive needs about 600 from SLSQP's limit).
+POLISH_MAXITER = 3000
+
+
+def polish_backend(backend_):
+    """The NLP of the polish start: IPOPT with the exact Hessian of the Lagrangian — the given IPOPT's
+    other options when the starts ran on IPOPT — and at least ``POLISH_MAXITER`` iterations."""
+    from .nlp import IPOPT
+
+    if isinstance(backend_, IPOPT):
+        return replace(backend_, hessian="exact", maxiter=max(backend_.maxiter, POLISH_MAXITER))
+    return IPOPT(maxiter=POLISH_MAXITER)
+
+
+def _polish(run, done, grid, strat, backend_) -> list:
+    """The polish start (module docstring) when the chosen start is FEASIBLE, else nothing: the strategy's
+    warm() run from that Solution on its own grid with ``polish_backend``."""
+    best = _chosen(done)
+    if best.status is not Status.FEASIBLE:
+        return []
+    origin = next(label or "single" for label, sol in done if sol is best)
+    label, sol = run("polish", best, strategy=strat.warm(), on=best.grid if best.grid is not None else grid,
+                     nlp=polish_backend(backend_))
+    return [(label, replace(sol, message=f"{sol.message}; continued from start {origin}"))]
 
 
 def _interrupted(done) -> bool:
@@ -223,6 +266,16 @@ def _lowest(done: list, status: Status):
     return min(found, key=lambda sol: sol.cost) if found else None
 
 
+def _chosen(done: list) -> Solution:
+    """The start ``_best`` returns (without the record of the others)."""
+    solved, feasible = _lowest(done, Status.SUCCESS), _lowest(done, Status.FEASIBLE)
+    if solved is not None and (feasible is None or feasible.cost >= solved.cost - FEASIBLE_GAIN * max(1.0, abs(solved.cost))):
+        return solved
+    if feasible is not None:
+        return feasible
+    return done[0][1]
+
+
 def _best(done: list) -> Solution:
     """The lowest verified cost: a SUCCESS, unless a FEASIBLE start (verified, its NLP not converged) is
     lower by more than FEASIBLE_GAIN relative — then that one, with its status; the first start when
@@ -232,13 +285,7 @@ def _best(done: list) -> Solution:
     """
     if _interrupted(done):
         return _interrupted_best(done)
-    solved, feasible = _lowest(done, Status.SUCCESS), _lowest(done, Status.FEASIBLE)
-    if solved is not None and (feasible is None or feasible.cost >= solved.cost - FEASIBLE_GAIN * max(1.0, abs(solved.cost))):
-        best = solved
-    elif feasible is not None:
-        best = feasible
-    else:
-        best = done[0][1]
+    best = _chosen(done)
     records = tuple(StartRecord(label or "single", sol.status.name, sol.cost, sol.max_violation,
                                 sol.timing.build + sol.timing.solve, chosen=sol is best) for label, sol in done)
     if len(done) == 1:

@@ -28,6 +28,7 @@ from cpet.cli import main
 from cpet.errors import CpetError, OptionsError, ProblemError, SolutionFileError
 from cpet.nlp import SLSQP
 from cpet.solution_io import MAX_FILE_BYTES
+from cpet.starts import Starts
 
 NAN, INF, HUGE = float("nan"), float("inf"), 10**400
 
@@ -158,6 +159,8 @@ API = [
     ("solve-strategy", lambda: solve(P(), strategy="foo"), OptionsError, r"strategy: unknown strategy 'foo'"),
     ("solve-starts-word", lambda: solve(P(), starts="many"), OptionsError, r"starts: got 'many'"),
     ("solve-starts-negative", lambda: solve(P(), starts=-1), OptionsError, r"Starts\.random: got -1"),
+    ("solve-starts-polish-word", lambda: solve(P(), starts=Starts(polish="no")), OptionsError,
+     r"Starts\.polish: got 'no'; give True or False"),
     ("solve-slsqp-31-gib", lambda: solve(P(), ControlGrid(p=10**4)), OptionsError,
      r"nlp='slsqp': an NLP of 20000 variables .* GiB of dense SLSQP workspace.*nlp='ipopt'"),
     ("solve-guess-string", lambda: solve(P(), ControlGrid(p=2), guess="abc", starts="single"), ProblemError,

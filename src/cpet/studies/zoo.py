@@ -9,6 +9,7 @@ page docs/zoo.md.
     cpet zoo                                    # every problem, P of the zoo
     cpet zoo --p 50                             # the p-study point P = 50
     cpet zoo --only bryson-denham goddard --json out/zoo.json --markdown docs/zoo.md
+    cpet zoo --only hypersensitive --update     # that row of benchmarks/results/zoo.json again, the rest kept
     cpet zoo --from-json benchmarks/results/zoo.json --p-study benchmarks/results/zoo_p50.json \
         --markdown docs/zoo.md                  # the page, with the P = 50 section
 """
@@ -28,7 +29,7 @@ from ..grid import ControlGrid
 from ..solve import solve
 from ..zoo import ZOO
 
-__all__ = ["run_problem", "markdown", "parser", "run"]
+__all__ = ["run_problem", "updated", "markdown", "parser", "run"]
 
 log = logging.getLogger(__name__)
 REFERENCE = Path("benchmarks") / "results" / "zoo_reference.json"
@@ -54,6 +55,30 @@ def run_problem(name: str, p: int | None = None, figures: str | None = None) -> 
 
             save_figures(make_figures(sol), Path(figures) / name)
     return row
+
+
+def updated(earlier: dict, rows: list[dict], p: int | None, measured: str) -> dict:
+    """The stored run ``earlier`` (the JSON of ``cpet zoo``) with ``rows`` in place of its rows of the
+    same problems (new problems appended), each marked with the date it was ``measured``; the
+    run's other rows and its settings are kept.  The runs must share ``p`` (the zoo's own P: None)."""
+    _same_p(earlier, p)
+    new = {r["name"]: dict(r, measured=measured) for r in rows}
+    kept = [new.pop(r["name"], r) for r in earlier["rows"]]
+    return {**earlier, "rows": kept + list(new.values())}
+
+
+def _same_p(earlier: dict, p: int | None) -> None:
+    from ..errors import OptionsError
+
+    if earlier.get("p") != p:
+        raise OptionsError(f"--update: the stored run was made with --p {earlier.get('p')}, this one with --p {p}; "
+                           "give the same --p, or run every problem without --update.")
+
+
+def _dated(rows: list[dict], stamp: str) -> str:
+    """The sentence naming the rows measured on another date than the page (``updated``), or ""."""
+    other = [f"{r['name']} ({r['measured']})" for r in rows if r.get("measured", stamp) != stamp]
+    return f"  Measured on another date: {', '.join(other)}." if other else ""
 
 
 def _reference(p_of: dict) -> dict:
@@ -104,7 +129,7 @@ def markdown(rows: list[dict], note: str = "", run: dict | None = None, command:
         f"Measured {stamp} by `cpet zoo` ({where}); do not edit "
         "by hand.  Each problem is a plain `Problem` (`cpet.zoo`, its source cited there) solved by "
         "`solve(problem, ControlGrid(p=P))` with nothing tuned: the default start pipeline, SLSQP, verify() "
-        "on 10⁴ points per unit of scaled time." + (f"  {run['note']}" if run.get("note") else ""),
+        "on 10⁴ points per unit of scaled time." + (f"  {run['note']}" if run.get("note") else "") + _dated(rows, stamp),
         "",
         "- **published**: the continuous optimum of the source;",
         "- **reference, equal**: an independent value of the same piecewise-constant control on P equal "
@@ -165,7 +190,8 @@ def p_study_section(data: dict) -> list[str]:
         "",
         f"Measured {data.get('measured', '?')} by `cpet zoo --p {rows[0]['P']}`.  A piecewise-constant control "
         f"approaches a continuous optimum as P grows; at {label} the default solve should be within "
-        f"{100 * PUBLISHED_TOL:g} % of the published value." + (f"  {data['note']}" if data.get("note") else ""),
+        f"{100 * PUBLISHED_TOL:g} % of the published value." + (f"  {data['note']}" if data.get("note") else "")
+        + _dated(rows, data.get("measured", "?")),
         "",
         "| problem | P | published | reference, equal | cpet, equal | cpet, default | gap | within 1 % | status | s |",
         "|---|---:|---:|---:|---:|---:|---:|:---:|---|---:|",
@@ -202,6 +228,8 @@ def parser(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     ap.add_argument("--json", default="benchmarks/results/zoo.json", help="where the rows are written")
     ap.add_argument("--markdown", default=None, help="write the page here (e.g. docs/zoo.md)")
     ap.add_argument("--from-json", default=None, help="rebuild the page from an earlier JSON, no solves")
+    ap.add_argument("--update", action="store_true",
+                    help="replace only the solved problems' rows in the JSON at --json, keep the others")
     ap.add_argument("--figures", default=None, metavar="DIR",
                     help="save the default solve's figures of each problem under DIR/<problem>/")
     ap.add_argument("--p-study", default=None, metavar="JSON",
@@ -221,11 +249,21 @@ def run(args) -> str:
         unknown = sorted(set(names) - set(ZOO))
         if unknown:
             raise OptionsError(f"--only: no zoo problem called {unknown}; known: {', '.join(ZOO)}.")
+        stored = Path(args.json)
+        if args.update and not stored.exists():
+            raise OptionsError(f"--update: no stored run at {stored}; give its path with --json, or run without --update.")
+        earlier = json.loads(stored.read_text()) if args.update else None
+        if earlier is not None:
+            _same_p(earlier, args.p)                 # before any solve
         rows = [run_problem(n, args.p, args.figures) for n in names]
         run_info = {"measured": datetime.now(timezone.utc).strftime("%Y-%m-%d"),
                     "python": platform.python_version(), "machine": platform.machine()}
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"p": args.p, **run_info, "rows": rows}, indent=1, default=float))
+        data = {"p": args.p, **run_info, "rows": rows}
+        if args.update:
+            data = updated(earlier, rows, args.p, run_info["measured"])
+            rows, run_info = data["rows"], {k: data[k] for k in ("measured", "python", "machine", "note") if k in data}
+        stored.parent.mkdir(parents=True, exist_ok=True)
+        stored.write_text(json.dumps(data, indent=1, default=float))
     command = f"cpet zoo --from-json {args.from_json}" if args.from_json else "cpet zoo"
     p_study = None
     if args.p_study:

@@ -14,6 +14,7 @@ import pytest
 
 import cpet
 from cpet import ControlGrid, NLPStatus, PathConstraint, Problem, Status, solve
+from cpet.cli.progress import format_step
 from cpet.starts import Starts, starts_from
 
 
@@ -137,6 +138,7 @@ def test_polish_continues_a_start_stopped_at_the_iteration_limit():
     assert sol.starts[0].cost > reference * (1 + 1e-4)        # the stopped start is measurably above
     assert sol.cost == pytest.approx(reference, rel=1e-9)     # RK4 on 5 intervals: 1e-13 measured
     assert {step.label for step in sol.outer} == {"polish"}
+    assert format_step("decay", "direct", sol.outer[0].as_row()).startswith("decay · start polish · direct · step 1")
     off = solve(_decay(), grid, nlp=_cheap_nlp(1), starts=Starts(polish=False))
     assert off.status is Status.FEASIBLE and off.starts == ()
 

@@ -170,8 +170,6 @@ def test_cpet_equal_intervals_with_a_guess_matches_reference(name, guess, refere
 # -1.01283 is above the continuous optimum, which a verified 20-interval control reaches to -1.0128369).
 FAST = ("bryson-denham", "hull-parameter", "min-time-double-integrator-2d", "brachistochrone", "moon-lander",
         "hanging-chain", "goddard", "linear-tangent-steering")
-NOT_CONVERGED = {"hypersensitive": "SLSQP does not converge on the time-scaled stiff problem (10⁴ iterations: FEASIBLE, "
-                                   "1.33208 vs 1.330826 published); equal intervals SUCCESS"}
 
 
 def _default(name, reference):
@@ -191,8 +189,8 @@ def test_default_solve_succeeds_and_beats_the_equal_interval_reference(name, ref
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [n if n not in NOT_CONVERGED else
-                                  pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=NOT_CONVERGED[n]))
-                                  for n in sorted(ZOO)])
+@pytest.mark.parametrize("name", sorted(ZOO))
 def test_default_solve_of_every_zoo_problem(name, reference):
+    """Every zoo problem, hypersensitive included: its SLSQP starts stop at the iteration limit (FEASIBLE,
+    1.33210) and the polish start (IPOPT, exact Hessian) converges from there."""
     _default(name, reference)

@@ -120,10 +120,9 @@ PROBLEMS = (
                "tf = 50, |u| ≤ 50); J = 1.330826 in PSOPT doc/SQP_ALL_EXAMPLES.csv (IPOPT and SQP agree)",
         features=("fixed-T", "terminal-equality", "stiff"),
         notes="equal intervals of length 1 cannot resolve the boundary layers: the P = 50 equal-interval "
-              "optimum is 18 % above J*; the same collocation at P = 200 / 800 (n_sub 4) gives 1.3499 / 1.3321, approaching J*.",
-        shortfall="FEASIBLE, not SUCCESS: the time-scaled NLP is badly conditioned (its intervals run from 0.023 "
-                  "long in the boundary layers to 3.5 in between), and SLSQP's quasi-Newton steps stop at "
-                  "the iteration limit 2000 at 1.33210, verified feasible, 0.03 % above the value IPOPT with the "
-                  "exact Hessian reaches from that point (1.3317559, SUCCESS, 790 iterations).",
+              "optimum is 18 % above J*; the same collocation at P = 200 / 800 (n_sub 4) gives 1.3499 / 1.3321, approaching J*.  "
+              "The time-scaled NLP is badly conditioned (intervals from 0.023 long in the boundary layers to 3.5 "
+              "in between): SLSQP's starts stop at the iteration limit, verified feasible (1.33210), and the "
+              "start pipeline's polish start (IPOPT, exact Hessian) converges from there.",
     ),
 )

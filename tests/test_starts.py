@@ -152,6 +152,18 @@ def test_polish_does_not_run_when_the_best_start_succeeded():
     assert scaled.success and [s.label for s in scaled.starts] == ["cold", "equal", "warm"]
 
 
+def test_polish_leaves_a_start_whose_outer_budget_ended_after_converged_solves():
+    """Algorithm 5.1 as printed, three outer steps: every NLP converged, the point verifies, Step 4 has not
+    exited — FEASIBLE because of the outer budget, not the NLP, so no polish start runs."""
+    pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0,
+                 control_bounds=(-2, 2), running_cost=lambda t, x, u, p: (x[0] - 1.0) ** 2 + 0.1 * u[0] ** 2,
+                 path=[PathConstraint("cap", lambda t, x, u, p: x[0] - 0.5)])
+    sol = solve(pb, ControlGrid(p=4, time_scaling=False), cpet.ExactPenalty(rule="printed", max_outer=3))
+    assert sol.status is Status.FEASIBLE and "outer budget ended" in sol.message
+    assert all(step.nlp_status is NLPStatus.CONVERGED for step in sol.outer)
+    assert sol.starts == () and sol.nlp == "slsqp"
+
+
 def test_a_continuation_whose_last_nlp_did_not_converge_is_feasible_not_success():
     pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0,
                  control_bounds=(-2, 2), running_cost=lambda t, x, u, p: (x[0] - 1.0) ** 2 + 0.1 * u[0] ** 2,

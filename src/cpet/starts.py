@@ -13,15 +13,19 @@ rest: nothing moves whatever θ is).  The pipeline guards against both:
   same two from the constant control that violates the constraints least (``guess.pick_constant``);
 * ``random-i`` (``Starts.random``) the time-scaled problem from random decision vectors
   within the bounds (``batch.random_starts``), on a Dask client when one is given;
-* ``polish`` (``Starts.polish``) when the best of the starts above is FEASIBLE — verified, but its
-  NLP stopped without converging (the iteration limit, a stalled line search, an outer budget
-  spent): the strategy's ``warm()`` run again from that point on the same grid, with IPOPT and
-  the exact Hessian of the Lagrangian (``cpet.hessian``, second-order adjoints of the step map)
-  in place of SLSQP's quasi-Newton model.  A badly conditioned time-scaled NLP (the zoo's
-  hypersensitive: intervals from 0.023 to 3.5 long) stalls SLSQP at 2000 iterations, 0.03 %
-  above the optimum; IPOPT with the exact Hessian converges from there in about 600 iterations.
-  It never runs when the best start is SUCCESS, so it cannot change a converged answer; its
-  result competes with the other starts under the rule below.
+* ``polish`` (``Starts.polish``) when the best of the starts above is FEASIBLE because its last
+  NLP solve stopped without converging (``NLPStatus`` MAX_ITER, FAILED or ACCEPTABLE: the
+  iteration limit, a stalled line search) on the verified point it returns: the strategy's ``warm()`` run
+  again from that point on the same grid, with IPOPT and the exact Hessian of the Lagrangian
+  (``cpet.hessian``, second-order adjoints of the step map) in place of SLSQP's quasi-Newton
+  model.  A badly conditioned time-scaled NLP (the zoo's hypersensitive: intervals from 0.023 to
+  3.5 long) stalls SLSQP at 2000 iterations, 0.03 % above the optimum; IPOPT with the exact
+  Hessian converges from there in about 600 iterations.  A FEASIBLE start whose outer loop ended
+  otherwise (its budget spent after converged solves, or after failed solves at violated points
+  with an earlier converged iterate kept: Algorithm 5.1 as printed on the crane at p = 10, where
+  IPOPT ran 3000 iterations on each outer step) is not polished.  It never runs when the best start is SUCCESS,
+  so it cannot change a converged answer; its result competes with the other starts under the
+  rule below.
 
 The Solution returned is the start with the lowest verified cost (a FEASIBLE start, whose NLP
 did not converge, only when it beats every SUCCESS by more than ``FEASIBLE_GAIN``); every start is recorded in ``Solution.starts`` and its outer steps carry its label.
@@ -37,6 +41,7 @@ import numpy as np
 
 from . import interrupts
 from .errors import OptionsError
+from .nlp.base import NLPStatus
 from .records import StartRecord
 from .solution import Solution, Status
 
@@ -58,8 +63,8 @@ class Starts:
         control that violates the constraints least (``guess.pick_constant``).
     random : number of additional random starts.
     seed : seed of the random starts (the same seed gives the same starts).
-    polish : when the best start is FEASIBLE (verified, its NLP not converged), continue from it
-        with IPOPT and the exact Hessian (module docstring).
+    polish : when the best start is FEASIBLE because its last NLP solve stopped unconverged, continue
+        from it with IPOPT and the exact Hessian (module docstring).
     """
 
     cold: bool = True
@@ -202,15 +207,30 @@ def polish_backend(backend_):
 
 
 def _polish(run, done, grid, strat, backend_) -> list:
-    """The polish start (module docstring) when the chosen start is FEASIBLE, else nothing: the strategy's
-    warm() run from that Solution on its own grid with ``polish_backend``."""
+    """The polish start (module docstring) when the chosen start is FEASIBLE and its last NLP solve
+    stalled, else nothing: the strategy's warm() run from that Solution on its own grid with
+    ``polish_backend``."""
     best = _chosen(done)
-    if best.status is not Status.FEASIBLE:
+    if best.status is not Status.FEASIBLE or not _stalled(best):
         return []
     origin = next(label or "single" for label, sol in done if sol is best)
     label, sol = run("polish", best, strategy=strat.warm(), on=best.grid if best.grid is not None else grid,
                      nlp=polish_backend(backend_))
     return [(label, replace(sol, message=f"{sol.message}; continued from start {origin}"))]
+
+
+#: How an NLP solve that the polish start continues ended: verified, not converged, not a failure.
+STALLED = (NLPStatus.MAX_ITER, NLPStatus.FAILED, NLPStatus.ACCEPTABLE)
+
+
+def _stalled(sol: Solution) -> bool:
+    """The start's last NLP solve stopped without converging (``STALLED``) at a point verify() found
+    feasible — the point the start returns; a last solve at a violated point means the start returns
+    an earlier iterate, and its outer loop, not that NLP, ended the start."""
+    if not sol.outer:
+        return False
+    last = sol.outer[-1]
+    return last.nlp_status in STALLED and last.violation <= _tol(sol)
 
 
 def _interrupted(done) -> bool:

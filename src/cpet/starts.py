@@ -196,7 +196,7 @@ def _warm(run, done, strat):
 POLISH_MAXITER = 3000
 
 
-def polish_backend(backend_):
+def _polish_backend(backend_):
     """The NLP of the polish start: IPOPT with the exact Hessian of the Lagrangian — the given IPOPT's
     other options when the starts ran on IPOPT — and at least ``POLISH_MAXITER`` iterations."""
     from .nlp import IPOPT
@@ -209,13 +209,13 @@ def polish_backend(backend_):
 def _polish(run, done, grid, strat, backend_) -> list:
     """The polish start (module docstring) when the chosen start is FEASIBLE and its last NLP solve
     stalled, else nothing: the strategy's warm() run from that Solution on its own grid with
-    ``polish_backend``."""
+    ``_polish_backend``."""
     best = _chosen(done)
     if best.status is not Status.FEASIBLE or not _stalled(best):
         return []
     origin = next(label or "single" for label, sol in done if sol is best)
     label, sol = run("polish", best, strategy=strat.warm(), on=best.grid if best.grid is not None else grid,
-                     nlp=polish_backend(backend_))
+                     nlp=_polish_backend(backend_))
     return [(label, replace(sol, message=f"{sol.message}; continued from start {origin}"))]
 
 

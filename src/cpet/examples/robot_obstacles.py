@@ -78,11 +78,12 @@ def algorithm_3_1(delta2: float, c0: float) -> dict:
 EPIGRAPH_REFINE = 4
 
 
-def plan(options: dict, *, delta2: float, c0: float) -> MaxminPlan:
+def plan(options: dict, *, delta2: float, c0: float, method: str = "bisection") -> MaxminPlan:
     """Both methods from every start (``guesses``); the warm epigraph on an RK grid
-    ``EPIGRAPH_REFINE`` times finer (see ``MaxminPlan.epigraph_refine``)."""
+    ``EPIGRAPH_REFINE`` times finer (see ``MaxminPlan.epigraph_refine``); ``method``: the pipeline
+    (``MaxminPlan.method``)."""
     return MaxminPlan(starts=tuple(guesses()), bisection=algorithm_3_1(delta2, c0), epigraph_each_start=True,
-                      epigraph_refine=EPIGRAPH_REFINE)
+                      epigraph_refine=EPIGRAPH_REFINE, method=method)
 
 
 def _reference(n):
@@ -97,7 +98,7 @@ EXAMPLES = (
         factory=robot_obstacles, thesis_value=0.49539, reference_value=0.5563,
         reference_source="fine collocation, continuous ω, T = 1.05 T* (problems.md)",
         sense="max", grid=ControlGrid(p=20), options={"n_obstacles": 1},
-        maxmin=functools.partial(plan, delta2=0.3, c0=0.2), fast=False,
+        maxmin=functools.partial(plan, delta2=0.3, c0=0.2, method="epigraph-first"), fast=False,
     ),
     Example(
         name="robot-two-obstacles",

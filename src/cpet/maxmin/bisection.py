@@ -33,7 +33,7 @@ from . import attainability as A
 from .problem import MaxMin, clearance_indices
 from .report import finish, hard_violation
 
-__all__ = ["ViolationAvoidance", "bisection", "resume_bisection", "resume_if_beaten"]
+__all__ = ["ViolationAvoidance", "bisection", "resume_bisection", "resume_if_beaten", "confirm_bisection"]
 
 
 @dataclass
@@ -344,6 +344,29 @@ def resume_bisection(mm: MaxMin, grid: ControlGrid, sol, strategy: ViolationAvoi
     eps0 = max(min(strategy.eps0, achieved - delta1), strategy.eps_min)
     resumed = replace(strategy, delta1=delta1, delta2=delta1 + strategy.c0, eps0=eps0)
     return bisection(mm, grid, resumed, nlp, guess=np.asarray(sol.z)[:n_core], **kw)
+
+
+def confirm_bisection(mm: MaxMin, grid: ControlGrid, z, achieved: float, strategy: ViolationAvoidance, nlp="slsqp",
+                      **kw):
+    """Algorithm 3.1 around a control ``z`` whose re-simulated smallest clearance is ``achieved``.
+
+    The first bracket is narrow: δ1 = achieved − 10·rtol·|achieved| (Ψ(δ1) = 0 is re-checked by the
+    first auxiliary solve, warm from z, whose min-clearance witness lifts δ1 to its own clearance),
+    δ2 = δ1 + c0 with c0 = 10.5·rtol·|achieved| (just above z's clearance).  When Ψ(δ2) > 0 the
+    bracket [δ1, δ2] is already within rtol after a bisection step or two; when δ2 is attained, the
+    bracketing goes on upward by c0 as Step 2 of Algorithm 3.1 does, so the answer is never below the
+    start's.  ε0 no larger than half the start's margin over δ1: L_ε(δ1 − g) and its gradient then
+    vanish along the start, and the first auxiliary solve keeps it (with the whole margin as ε it
+    moved the control of robot-one-obstacle, p = 20, from a clearance of 0.5568806 to 0.5568800).
+    ``z``: a decision vector of the auxiliary layout of ``grid``.
+    """
+    n_core = grid.layout(mm.auxiliary()).n_core
+    width = strategy.rtol * abs(achieved) + strategy.atol
+    delta1 = achieved - 10 * width
+    eps0 = max(min(strategy.eps0, 0.5 * (achieved - delta1)), strategy.eps_min)
+    narrow = replace(strategy, delta1=delta1, delta2=achieved + 0.5 * width, c0=achieved + 0.5 * width - delta1,
+                     eps0=eps0)
+    return bisection(mm, grid, narrow, nlp, guess=np.asarray(z, dtype=float)[:n_core], **kw)
 
 
 def resume_if_beaten(mm: MaxMin, grid: ControlGrid, b, w, strategy: ViolationAvoidance, nlp="slsqp", **kw):

@@ -7,14 +7,15 @@ Each example's MaxMin is built once (robot examples solve T* then) outside the t
 method then runs ``solve_maxmin`` with the example's own plan and grid, ``MaxminPlan.method`` set,
 after the compiled structures are forgotten (``cpet.evaluate.clear_cache``), so both pay their
 builds.  Recorded per run: δ, status, the proven bracket, max violation, CPU and wall seconds,
-and the per-start rows; with the machine and its load average (seconds under load are several
-times an idle machine's).
+the per-start rows and the other parts' numbers (``MaxminRun.resumed``); with the machine and
+its load average at the start and the end (seconds under load are several times an idle machine's).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from dataclasses import replace
@@ -41,7 +42,7 @@ def run(name: str, method: str, mm) -> dict:
     sol = out.solution
     return {"example": name, "method": method, "delta": sol.cost, "status": sol.status.name,
             "bracket": list(sol.maxmin.bracket) if sol.maxmin.bracket else None, "max_violation": sol.max_violation,
-            "cpu_seconds": cpu, "wall_seconds": wall, "starts": list(out.starts)}
+            "cpu_seconds": cpu, "wall_seconds": wall, "starts": list(out.starts), "parts": dict(out.resumed)}
 
 
 def main(argv=None) -> None:
@@ -50,6 +51,7 @@ def main(argv=None) -> None:
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "maxmin_speed.json"))
     args = ap.parse_args(argv)
+    load_start = list(os.getloadavg())
     rows = []
     for name in args.examples:
         ex = get(name)
@@ -60,7 +62,7 @@ def main(argv=None) -> None:
                   f"cpu {row['cpu_seconds']:7.1f} s  wall {row['wall_seconds']:7.1f} s", flush=True)
             rows.append(row)
     info = machine_info()
-    info["load_average_end"] = list(__import__("os").getloadavg())
+    info["load_average_start"], info["load_average_end"] = load_start, info.pop("load_average")
     record = {"measured": date.today().isoformat(), "machine": info, "command": "python benchmarks/maxmin_speed.py "
               + " ".join(argv if argv is not None else sys.argv[1:]), "runs": rows}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

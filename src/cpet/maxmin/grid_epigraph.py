@@ -4,17 +4,18 @@
                                   h_l(t_j, x_j, u_j) + η_l ≤ 0       (every hard path constraint)
                                   terminal, horizon (3.10) and canonical constraints,
 
-with t_j every RK step point of the sweep (both ends of each interval, each interval's end with
-its own control) and η the between-grid margins (as ``strategies.margins``): after each solve
-verify() re-simulates the control on its dense grid, and where a constraint reaches further on
-the dense grid than at the points, its η is raised by that gap and the NLP is solved again,
-warm-started from the last point and multipliers.  A terminal target the RK grid misses by more
-than the tolerance is shifted by its defect (as ``strategies.defect``).
+with t_j every RK step point of the sweep (each step's start with its first stage control, each
+interval's end with its own control) and η the between-grid margins (as ``strategies.margins``),
+zero at first.  With ``rounds`` > 1, verify() re-simulates each solution on its dense grid; where
+a constraint reaches further there than its bound, its η is raised by that gap, a terminal target
+the RK grid misses is shifted by its defect (as ``strategies.defect``), and the NLP is solved
+again from the last point.
 
-The NLP is CasADi's IPOPT on the inlined SX sweep of ``cpet.evaluate`` (the same RK step
-function), its Lagrangian's Hessian by AD of that graph (exact, second order).  Its δ proves
-nothing by itself: the δ it reports is the smallest clearance of the dense-grid re-simulation,
-and Algorithm 3.1 (``bisection``) starts from its control to bracket the root of Ψ around it.
+The sweep is the RK step function of ``cpet.evaluate``, one SX function per interval called p times
+in an MX graph; IPOPT gets the exact Hessian of the Lagrangian by CasADi's AD of it.  The NLP's δ
+proves nothing by itself: the δ reported is the smallest clearance of the dense-grid re-simulation,
+and Algorithm 3.1 (``bisection.confirm_bisection``) starts from the control to bracket the root of
+Ψ around it.
 """
 
 from __future__ import annotations

@@ -54,6 +54,8 @@ KWARGS_TESTS = {
                                      TypeError, "bogus"),
     "cpet.maxmin.resume_if_beaten": (lambda: cpet.maxmin.resume_if_beaten(_tube(), GRID2, _solved_tube(0.1), _solved_tube(),
                                                                           VA, bogus=1), TypeError, "bogus"),
+    "cpet.maxmin.confirm_bisection": (lambda: cpet.maxmin.confirm_bisection(_tube(), GRID2, _solved_tube().z, 1.0, VA,
+                                                                            bogus=1), TypeError, "bogus"),
 }
 GRID2 = cpet.ControlGrid(p=2, time_scaling=False)
 VA = cpet.maxmin.ViolationAvoidance(delta1=0.0, delta2=0.5, c0=0.5, rtol=1e-3)

@@ -26,11 +26,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .. import interrupts
 from ..errors import ProblemError
 from ..evaluate import _output_function, _path_function, _point_function, _step_function
 from ..grid import ControlGrid
 from ..guess import initial_z
 from ..integrate import tableau
+from ..nlp.ipopt import _StopOnCtrlC
 from ..strategies.direct import base_functionals
 from ..verify import verify
 from .problem import MaxMin, clearance_indices
@@ -93,7 +95,7 @@ def _build(mm: MaxMin, grid: ControlGrid, delta_scale: float, ipopt_tol: float, 
     """
     key = (id(mm), grid.key(), delta_scale, ipopt_tol, maxiter, warm)
     if key in _BUILT and _BUILT[key][0] is mm:
-        return _BUILT[key][1]
+        return _BUILT[key][1]      # [2]: the iteration callback, kept alive with its solver
     start = time.perf_counter()
     aux = mm.auxiliary()
     layout = grid.layout(aux)
@@ -114,13 +116,14 @@ def _build(mm: MaxMin, grid: ControlGrid, delta_scale: float, ipopt_tol: float, 
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": ipopt_tol,
             "ipopt.max_iter": maxiter, "ipopt.mu_strategy": "adaptive", "show_eval_warnings": False,
             **(WARM if warm else {}), **_OPTIONS}
+    opts["iteration_callback"] = _StopOnCtrlC(layout.n + 1, nlp["g"].numel(), par.numel())
     solver = ca.nlpsol("cpet_grid_epigraph", "ipopt", nlp, opts)
     z, data = ca.MX.sym("z", layout.n), ca.MX.sym("data", fs.n_data)
     G, yT = parts.rows(z, data)
     out = _GridNLP(solver, ca.Function("rows", [z, data], [G, yT[: aux.n]]), layout, fs, D, clear, hard,
                    time.perf_counter() - start)
     _BUILT.clear()
-    _BUILT[key] = (mm, out)
+    _BUILT[key] = (mm, out, opts["iteration_callback"])
     return out
 
 
@@ -215,7 +218,11 @@ def grid_epigraph(mm: MaxMin, grid: ControlGrid, guess=None, *, tol: float = 1e-
         args = dict(x0=x0, p=np.concatenate([data, eta]), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         if lam is not None:
             args.update(lam_x0=lam[0], lam_g0=lam[1])
-        sol = g.solver(**args)
+        try:
+            sol = g.solver(**args)
+        except KeyboardInterrupt:       # a Ctrl-C inside CasADi: the iteration callback stops IPOPT
+            sol = None
+        interrupts.check()
         stats = g.solver.stats()
         its += int(stats.get("iter_count", 0))
         status = stats.get("return_status", "")

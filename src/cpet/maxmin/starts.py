@@ -195,8 +195,11 @@ def _epigraph_first(mm, grid, plan, nlp, kw, runs: list, kept) -> MaxminRun | No
     found = []
     for label, guess in plan.starts:
         t0 = time.process_time()
-        g = grid_epigraph(mm, grid, guess, tol=plan.tol)
-        interrupts.check()
+        try:
+            g = grid_epigraph(mm, grid, guess, tol=plan.tol)
+        except KeyboardInterrupt:      # a Solution to keep: the bisection from this start, INTERRUPTED at once
+            kept("bisection", bisection(mm, grid, plan.strategy(), nlp, guess=guess, **kw))
+            raise
         runs.append({"guess": label, "epigraph": g.delta, "epigraph_status": "SUCCESS" if g.success else "FAILED",
                      "epigraph_violation": g.hard, "epigraph_ipopt": g.ipopt, "epigraph_iterations": g.iterations,
                      "epigraph_rounds": g.rounds, "epigraph_cpu": time.process_time() - t0})

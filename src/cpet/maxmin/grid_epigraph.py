@@ -40,7 +40,6 @@ from .report import hard_violation
 
 __all__ = ["GridEpigraph", "grid_epigraph"]
 
-_OPTIONS: dict = {}    # extra IPOPT options of every build (benchmarks)
 #: A start near the optimum (``warm=True``): a small initial barrier parameter and the start kept
 #: within 1e-9 of its bounds.  Measured on robot-one-obstacle, p = 20 × 80 steps, from the 20-step
 #: solution: 155 iterations instead of 184.
@@ -115,7 +114,7 @@ def _build(mm: MaxMin, grid: ControlGrid, delta_scale: float, ipopt_tol: float, 
     nlp = {"x": x, "p": par, "f": -x[-1], "g": parts.scaled_rows(x, par)}
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": ipopt_tol,
             "ipopt.max_iter": maxiter, "ipopt.mu_strategy": "adaptive", "show_eval_warnings": False,
-            **(WARM if warm else {}), **_OPTIONS}
+            **(WARM if warm else {})}
     opts["iteration_callback"] = _StopOnCtrlC(layout.n + 1, nlp["g"].numel(), par.numel())
     solver = ca.nlpsol("cpet_grid_epigraph", "ipopt", nlp, opts)
     z, data = ca.MX.sym("z", layout.n), ca.MX.sym("data", fs.n_data)

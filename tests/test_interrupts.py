@@ -201,17 +201,17 @@ def test_ctrl_c_inside_verify_ends_the_run(tmp_path):
     assert "STATUS INTERRUPTED" in stdout, stdout + stderr[-2000:]
 
 
-@pytest.mark.parametrize("delay", [0.5, 3.0])
-def test_ctrl_c_in_a_maxmin_reproduction_exits_1_and_saves(tmp_path, delay):
+@pytest.mark.parametrize("example, delay", [("robot-one-obstacle", 0.5), ("robot-one-obstacle", 3.0), ("abort-landing", 0.5)])
+def test_ctrl_c_in_a_maxmin_reproduction_exits_1_and_saves(tmp_path, example, delay):
     out = tmp_path / "out"
-    proc = _start(_cli("reproduce", "robot-one-obstacle", "--out", str(out)), tmp_path)
+    proc = _start(_cli("reproduce", example, "--out", str(out)), tmp_path)
     _wait_for(proc, "NLP")
-    time.sleep(delay)                                # the bisection is under way (the example takes ~60 s)
+    time.sleep(delay)                                # the maxmin pipeline is under way (each example takes > 10 s)
     seconds, stdout, stderr = _interrupt(proc)
     assert proc.returncode == 1, stderr
     assert seconds < DEADLINE, f"{seconds:.2f} s"
     assert "internal error" not in stderr
-    assert _saved(out / "robot-one-obstacle")["status"] == "INTERRUPTED"
+    assert _saved(out / example)["status"] == "INTERRUPTED"
 
 
 # -- the SIGINT policy itself (cpet.interrupts), in this process ---------------------------------

@@ -26,6 +26,7 @@ def reproduce(example, p: int | None = None, strategy=None, nlp=None, callback=N
     from .discrete import solve as solve_discrete
     from .maxmin import MaxMin, solve_maxmin
     from .solve import solve
+    from .solution import Status
 
     if example.p_keyword is not None and p is not None:
         kw.setdefault(example.p_keyword, int(p))
@@ -45,7 +46,7 @@ def reproduce(example, p: int | None = None, strategy=None, nlp=None, callback=N
     if sol.starts:
         extra["starts"] = {s.label: {"value": s.cost, "success": s.status == "SUCCESS", "status": s.status,
                                      "max_violation": s.max_violation, "seconds": s.seconds} for s in sol.starts}
-    if example.extra is not None:
+    if example.extra is not None and sol.status is not Status.INTERRUPTED:   # an interrupted run lacks them
         extra.update(example.extra(sol, **options))
     return record_from(example, sol, time.perf_counter() - start, extra, options), sol
 

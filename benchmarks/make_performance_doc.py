@@ -119,20 +119,25 @@ def _gradient(doc: dict) -> list[str]:
 
 
 def _scaling(doc: dict) -> list[str]:
+    cols = (("solve_ipopt", "IPOPT exact Hessian"), ("solve_ipopt_lm", "IPOPT limited-memory"), ("solve_slsqp", "SLSQP"))
     out = ["## Growth with p and with the number of states", "",
            "`python benchmarks/scaling.py --json benchmarks/results/scaling.json`. Machine: " + _machine(doc) + ".", ""]
-    for title, rows in (("teo-free, 4 RK4 steps per interval, time scaling off", doc["by_p"]),
-                        ("random stable nonlinear systems, p = 20, 20 RK4 steps per interval", doc["by_states"])):
+    for axis, title, rows in (("p", "teo-free, 4 RK4 steps per interval, time scaling off", doc["by_p"]),
+                              ("states", "random stable nonlinear systems, p = 20, 20 RK4 steps per interval", doc["by_states"])):
+        shown = [(k, label) for k, label in cols if any(k in r for r in rows)]
         out += [f"### {title}", "",
-                "| states | p | RK steps | n_z | build s | forward µs/step | value+gradient µs/step | ratio | solve (IPOPT) s / iter. | solve (SLSQP) s / iter. |",
-                "|---|---|---|---|---|---|---|---|---|---|"]
+                "| states | p | RK steps | n_z | build s | forward µs/step | value+gradient µs/step | ratio | "
+                + " | ".join(f"{label} s / iter." for _, label in shown) + " |",
+                "|---|---|---|---|---|---|---|---|" + "---|" * len(shown)]
         for r in rows:
-            s = []
-            for k in ("solve_ipopt", "solve_slsqp"):
-                v = r.get(k)
-                s.append(f"{v['seconds']:.2f} / {v['nit']}" if v else "–")
+            s = [f"{r[k]['seconds']:.2f} / {r[k]['nit']}" if r.get(k) else "–" for k, _ in shown]
             out.append(f"| {r['states']} | {r['p']} | {r['rk_steps']} | {r['n_z']} | {r['build_seconds']:.3f} | {r['forward_us_per_step']:.3f} | "
-                       f"{r['gradient_us_per_step']:.3f} | {r['ratio']:.2f} | {s[0]} | {s[1]} |")
+                       f"{r['gradient_us_per_step']:.3f} | {r['ratio']:.2f} | " + " | ".join(s) + " |")
+        fits = doc.get("growth", {}).get(axis)
+        if fits:
+            names = {"build_seconds": "build", "gradient_seconds": "value+gradient call", **dict(cols)}
+            out += ["", f"Fitted growth exponents k (seconds ≈ c·{'p' if axis == 'p' else 'n'}ᵏ, least squares in log–log): "
+                    + "; ".join(f"{names[k]} {v:.2f}" for k, v in fits.items() if v is not None) + "."]
         out.append("")
     return out
 

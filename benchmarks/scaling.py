@@ -2,9 +2,10 @@
 
 * p = 20 … 640 on teo-free (2 states; 4 RK4 steps per interval, so the grid
   length N = 4p grows with p): build seconds, one forward sweep, one
-  value-and-gradient call (per call and per RK step), and one solve
-  (IPOPT backend, limited-memory Hessian; SLSQP up to ``--slsqp-max-p``,
-  its dense QP grows like p³).
+  value-and-gradient call (per call and per RK step), and one solve on
+  each NLP path: IPOPT with the exact Hessian (the default IPOPT path), IPOPT
+  with its limited-memory Hessian, and SLSQP up to ``--slsqp-max-p`` (its
+  dense QP grows like p³).
 * n = 2 … 64 on a family of random stable nonlinear systems constructed here:
 
       ẋ = A x − 0.1 x³ + B u,   A = −I + 0.5 (S − Sᵀ)/2 + 0.2 N,
@@ -13,6 +14,10 @@
   one random state, so A has about 4n entries), B random n × 2,
   cost ∫ xᵀx + 0.1 uᵀu dt, x(0) random, T = 2, p = 20, 20 RK4 steps per interval,
   |u| ≤ 3.  The −I and the skew part keep it stable; −0.1 x³ makes it nonlinear.
+  Solved by SLSQP and by IPOPT with the exact Hessian.
+
+The growth exponents k of seconds ≈ c·pᵏ (and c·nᵏ) are least-squares fits in
+log–log over the rows (``growth``).
 
     python benchmarks/scaling.py --json benchmarks/results/scaling.json
 """
@@ -35,6 +40,7 @@ import cpet.evaluate as cev  # noqa: E402
 from cpet import examples  # noqa: E402
 from cpet.evaluate import Evaluator  # noqa: E402
 from cpet.grid import ControlGrid  # noqa: E402
+from cpet.nlp import IPOPT  # noqa: E402
 from cpet.problem import Problem  # noqa: E402
 from cpet.solve import solve  # noqa: E402
 from cpet.strategies import strategy_from  # noqa: E402
@@ -66,6 +72,20 @@ def random_system(n: int, seed: int = 0) -> Problem:
     )
 
 
+SOLVERS = {"ipopt": IPOPT(), "ipopt_lm": IPOPT(hessian="limited-memory"), "slsqp": "slsqp"}
+"""The NLP paths timed: IPOPT exact Hessian, IPOPT limited-memory, SLSQP."""
+
+
+def growth(rows: list[dict], x_key: str, y_of) -> float | None:
+    """Least-squares slope k of log y = k log x + c over the rows that have y (None below 2 rows)."""
+    pts = [(r[x_key], y_of(r)) for r in rows]
+    pts = [(x, y) for x, y in pts if y is not None and y > 0]
+    if len(pts) < 2:
+        return None
+    lx, ly = np.log([x for x, _ in pts]), np.log([y for _, y in pts])
+    return float(np.polyfit(lx, ly, 1)[0])
+
+
 def _evaluator(problem, grid):
     strat = strategy_from(None, problem)
     layout = grid.layout(problem, strat.n_extra)
@@ -90,11 +110,11 @@ def _row(problem, grid, solvers, repeats) -> dict:
         "build_seconds": build, "forward_seconds": fwd, "gradient_seconds": fj,
         "forward_us_per_step": fwd / N * 1e6, "gradient_us_per_step": fj / N * 1e6, "ratio": fj / fwd,
     }
-    for nlp in solvers:
+    for name in solvers:
         cev.clear_cache()
         t0 = time.perf_counter()
-        sol = solve(problem, grid, None, nlp, guess=0.3)
-        row[f"solve_{nlp}"] = {
+        sol = solve(problem, grid, None, SOLVERS[name], guess=0.3)
+        row[f"solve_{name}"] = {
             "seconds": time.perf_counter() - t0, "build": sol.timing.build, "nlp_solve": sol.timing.solve,
             "nit": int(sol.nit), "cost": float(sol.cost), "max_violation": float(sol.max_violation), "success": bool(sol.success),
         }
@@ -118,15 +138,19 @@ def main(argv=None) -> None:
     pb = examples.get("teo-free").problem()
     by_p, by_n = [], []
     for p in args.p:
-        solvers = ["ipopt"] + (["slsqp"] if p <= args.slsqp_max_p else [])
+        solvers = ["ipopt", "ipopt_lm"] + (["slsqp"] if p <= args.slsqp_max_p else [])
         row = _row(pb, ControlGrid(p=p, steps=4, time_scaling=False), solvers, args.repeats)
         by_p.append(row)
         _print(row)
     for n in args.n:
-        row = _row(random_system(n), ControlGrid(p=20, steps=20, time_scaling=False), ["slsqp"], args.repeats)
+        row = _row(random_system(n), ControlGrid(p=20, steps=20, time_scaling=False), ["ipopt", "slsqp"], args.repeats)
         by_n.append(row)
         _print(row)
-    doc = {"benchmark": "scaling", "machine": machine_info(), "by_p": by_p, "by_states": by_n}
+    doc = {"benchmark": "scaling", "machine": machine_info(), "by_p": by_p, "by_states": by_n,
+           "growth": {axis: {col: growth(rows, x, lambda r, c=col: (r.get(c) or {}).get("seconds") if c.startswith("solve_") else r.get(c))
+                             for col in ("build_seconds", "gradient_seconds", "solve_ipopt", "solve_ipopt_lm", "solve_slsqp")}
+                      for axis, rows, x in (("p", by_p, "p"), ("states", by_n, "states"))}}
+    print(json.dumps(doc["growth"], indent=1))
     if args.json:
         os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
         with open(args.json, "w") as fh:

@@ -21,20 +21,23 @@ def inlined_hessian(ev):
     return ca.Function("h", [z, d, w, sigma, lam], [ca.hessian(L, z)[0]])
 
 
-@pytest.mark.parametrize("name, time_scaling", [
-    ("hull-parameter", True),          # a parameter in z
-    ("brachistochrone", False),        # free T as one z entry, θ_k = T
-    ("bryson-denham", True),           # exact penalty: ε in z, δ in w
-    ("goddard", True),                 # free T with time scaling, three states
+@pytest.mark.parametrize("name, time_scaling, strategy, family", [
+    ("hull-parameter", True, None, "constant"),          # a parameter in z
+    ("brachistochrone", False, None, "constant"),        # free T as one z entry, θ_k = T
+    ("bryson-denham", True, None, "constant"),           # exact penalty: ε in z, δ in w
+    ("goddard", True, None, "constant"),                 # free T with time scaling, three states
+    ("bryson-denham", True, "pointwise", "linear"),      # pointwise rows at every stage point and at T
+    ("bryson-denham", False, "pointwise", "constant"),
 ])
-def test_matches_the_inlined_hessian(name, time_scaling):
+def test_matches_the_inlined_hessian(name, time_scaling, strategy, family):
     pb = zoo.get(name).problem()
-    strategy = strategy_from(None, pb)
-    fs = strategy.functionals(ControlGrid(p=5, time_scaling=time_scaling).layout(pb, n_extra=strategy.n_extra))
+    strategy = strategy_from(strategy, pb)
+    grid = ControlGrid(p=5, time_scaling=time_scaling, family=family, steps=3)
+    fs = strategy.functionals(grid.layout(pb, n_extra=strategy.n_extra))
     ev = Evaluator(fs)
     rng = np.random.default_rng(1)
     z = fs.layout.typical() * rng.uniform(0.3, 0.9, fs.layout.n)
-    w, lam = rng.uniform(0.5, 2.0, fs.n_w), rng.uniform(-1.0, 1.0, len(fs.outputs) - 1)
+    w, lam = rng.uniform(0.5, 2.0, fs.n_w), rng.uniform(-1.0, 1.0, fs.bounds_g[0].size)
     got = np.asarray(lagrangian_hessian(fs)(z, ev.data, w, 0.7, lam))
     ref = np.asarray(inlined_hessian(ev)(z, ev.data, w, 0.7, lam))
     assert np.allclose(got, ref, rtol=1e-9, atol=1e-11 * np.abs(ref).max())   # the same derivative, round-off apart

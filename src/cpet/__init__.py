@@ -27,6 +27,7 @@ from .solve import solve as solve
 from .strategies import Direct as Direct
 from .strategies import ExactPenalty as ExactPenalty
 from .strategies import Penalty as Penalty
+from .strategies import Pointwise as Pointwise
 from .strategies import Strategy as Strategy
 from .strategies import Transcription as Transcription
 from .verification import Verification as Verification

@@ -258,6 +258,13 @@ def _output_function(fs: FunctionalSet) -> ca.Function:
     return ca.Function("out", [fs.T, fs.xT, fs.p, fs.w, fs.e, fs.Q, fs.all_targets, fs.T_fixed, fs.tw, fs.xw], [outs])
 
 
+def _pointwise_function(fs: FunctionalSet) -> ca.Function | None:
+    """pointwise(t, x, u, p, w, e): the pointwise expressions (``FunctionalSet.add_pointwise``), or None."""
+    if not fs.pointwise:
+        return None
+    return ca.Function("pointwise", [fs.t, fs.x, fs.u, fs.p, fs.w, fs.e], [ca.vertcat(*[o.expr for o in fs.pointwise])])
+
+
 def _path_function(fs: FunctionalSet) -> ca.Function:
     g = ca.vertcat(*fs.path_exprs()) if fs.layout.problem.path else ca.SX(0, 1)
     return ca.Function("path", [fs.t, fs.x, fs.u, fs.p, fs.w, fs.e], [g])
@@ -265,8 +272,8 @@ def _path_function(fs: FunctionalSet) -> ca.Function:
 
 def _structure_key(fs: FunctionalSet) -> str:
     h = hashlib.sha256()
-    for f in (_point_function(fs), _output_function(fs), _path_function(fs)):
-        h.update(f.serialize().encode())
+    for f in (_point_function(fs), _output_function(fs), _path_function(fs), _pointwise_function(fs)):
+        h.update(b"-" if f is None else f.serialize().encode())
     h.update(repr((fs.layout.grid.key(), fs.layout.n, fs.n_w, fs.layout.problem.free_T, fs.layout.waypoint_k,
                    fs.layout.fixed_theta)).encode())
     return h.hexdigest()
@@ -283,7 +290,9 @@ def _compile(fs: FunctionalSet) -> _Compiled:
     p, m = grid.p, grid.steps
     fam = grid.family
     step_f = _step_function(rhs, tab, lay, 1.0 / (p * m))
-    interval = _interval_function(step_f, tab, pb.r, m, fam)
+    pw_f = _pointwise_function(fs)
+    interval = _interval_function(step_f if pw_f is None else _step_function(rhs, tab, lay, 1.0 / (p * m), pw_f),
+                                  tab, pb.r, m, fam)
 
     z = ca.SX.sym("z", lay.n)
     data = ca.SX.sym("data", fs.n_data)
@@ -292,12 +301,17 @@ def _compile(fs: FunctionalSet) -> _Compiled:
     sigma, theta, params = lay.split(z, T_fixed)
     e = z[lay.slices["extra"]]
     y = ca.vertcat(x0, 0, ca.SX.zeros(nq))
-    boundary = [y]
+    boundary, points = [y], []
     for k in range(p):
-        y = interval(y, sigma[k], sigma[fam.right_index(k)], theta[k], params, w, e)
+        out = interval(y, sigma[k], sigma[fam.right_index(k)], theta[k], params, w, e)
+        y = out if pw_f is None else out[0]
+        points += [] if pw_f is None else [out[1]]
         boundary.append(y)
     tw, xw = _at_waypoints(ca.horzcat(*boundary), lay.waypoint_k, n)
     F = out_f(y[n], y[:n], params, w, e, y[n + 1:], targets, T_fixed, tw, xw)
+    if pw_f is not None:   # the pointwise rows: every stage point, then T with the control at T
+        u_end = fam.stage(sigma[p - 1], sigma[fam.right_index(p - 1)], 1.0)
+        F = ca.vertcat(F, *points, pw_f(y[n], y[:n], u_end, params, w, e))
     fun = ca.Function("F", [z, data, w], [F])
     fun_jac = ca.Function("FJ", [z, data, w], [F, ca.jacobian(F, z)])
 
@@ -319,8 +333,13 @@ def _at_waypoints(Y, ks, n: int):
 STAGE_INSET = 1e-9
 
 
-def _step_function(rhs, tab, lay, h) -> ca.Function:
-    """One RK step of dy/ds = θ (f, 1, L): (y, stage controls [r × stages], θ, p, w, e) -> y_next."""
+def _step_function(rhs, tab, lay, h, pointwise: ca.Function | None = None) -> ca.Function:
+    """One RK step of dy/ds = θ (f, 1, L): (y, stage controls [r × stages], θ, p, w, e) -> y_next.
+
+    With ``pointwise`` (``_pointwise_function``) a second output holds its values at the step's
+    stage points (a column per stage): the stage state, stage control and stage time of each
+    right-hand-side evaluation.
+    """
     pb = lay.problem
     n = pb.n
     ysym = ca.SX.sym("y", rhs.size1_out(0))
@@ -333,25 +352,35 @@ def _step_function(rhs, tab, lay, h) -> ca.Function:
     # a user function of t that jumps at an interval boundary (gains, set-points) is evaluated
     # on the interval's own side: one-sided limits, as the piecewise definition means.
     inset = [th * h * (min(max(c, STAGE_INSET), 1 - STAGE_INSET) - c) for c in tab.c]
-    f = lambda yy, uu, dt: rhs(yy[n] + dt, yy[:n], uu, params, w, e, th)  # noqa: E731
+    stage_values = []
+
+    def f(yy, uu, dt):
+        if pointwise is not None:     # ``step`` evaluates the right-hand side once per stage, in order
+            stage_values.append(pointwise(yy[n] + dt, yy[:n], uu, params, w, e))
+        return rhs(yy[n] + dt, yy[:n], uu, params, w, e, th)
+
     ynext = step(f, ysym, h, tab, lambda i: (us[:, i], inset[i]))
-    return ca.Function("step", [ysym, us, th, params, w, e], [ynext])
+    outs = [ynext] if pointwise is None else [ynext, ca.horzcat(*stage_values)]
+    return ca.Function("step", [ysym, us, th, params, w, e], outs)
 
 
 def _interval_function(step_f: ca.Function, tab, r: int, m: int, family) -> ca.Function:
     """The m steps of one control interval: (y, σ_k, σ_{k+1}, θ_k, p, w, e) -> y at the interval's end.
 
     Stage controls are the family's control at the stage times (``ControlFamily.stage``);
-    the right node is ignored by the piecewise-constant family.
+    the right node is ignored by the piecewise-constant family.  A step function with pointwise
+    values adds them as a second output, one column: step by step, stage by stage.
     """
     y = ca.SX.sym("y", step_f.size1_in(0))
     sk, sk1 = ca.SX.sym("sk", r), ca.SX.sym("sk1", r)
     rest = [ca.SX.sym(f"a{i}", step_f.sparsity_in(i)) for i in range(2, step_f.n_in())]
-    yk = y
+    yk, values = y, []
     for j in range(m):
         us = ca.horzcat(*[family.stage(sk, sk1, (j + c) / m) for c in tab.c])
-        yk = step_f(yk, us, *rest)
-    return ca.Function("interval", [y, sk, sk1, *rest], [yk])
+        out = step_f(yk, us, *rest)
+        yk, values = (out, values) if step_f.n_out() == 1 else (out[0], values + [ca.vec(out[1])])
+    outs = [yk] if step_f.n_out() == 1 else [yk, ca.vertcat(*values)]
+    return ca.Function("interval", [y, sk, sk1, *rest], outs)
 
 
 def _step_path_function(step_f: ca.Function, path_f: ca.Function, n: int) -> ca.Function:
@@ -394,7 +423,8 @@ def _mapped_functions(fs: FunctionalSet) -> dict[str, ca.Function]:
     n, nq, r = pb.n, len(fs.integrands), pb.r
     rhs, out_f = _point_function(fs), _output_function(fs)
     p, m = grid.p, grid.steps
-    interval = _interval_function(_step_function(rhs, tab, lay, 1.0 / (p * m)), tab, r, m, grid.family)
+    pw_f = _pointwise_function(fs)
+    interval = _interval_function(_step_function(rhs, tab, lay, 1.0 / (p * m), pw_f), tab, r, m, grid.family)
     z = ca.MX.sym("z", lay.n)
     data = ca.MX.sym("data", fs.n_data)
     w = ca.MX.sym("w", fs.n_w)
@@ -413,8 +443,12 @@ def _mapped_functions(fs: FunctionalSet) -> dict[str, ca.Function]:
         TH = ca.repmat(T_fixed, 1, p)
     params, e = z[sl["params"]], z[sl["extra"]]
     y0 = ca.vertcat(x0, 0, ca.MX.zeros(nq))
-    Y = ca.horzcat(y0, interval.mapaccum("sweep", p)(y0, Sk, Sk1, TH, params, w, e))
+    swept = interval.mapaccum("sweep", p)(y0, Sk, Sk1, TH, params, w, e)
+    Y = ca.horzcat(y0, swept if pw_f is None else swept[0])
     yN = Y[:, -1]
     tw, xw = _at_waypoints(Y, lay.waypoint_k, n)
     F = out_f(yN[n], yN[:n], params, w, e, yN[n + 1:], targets, T_fixed, tw, xw)
+    if pw_f is not None:   # as in ``_compile``: the stage points interval by interval, then T
+        u_end = grid.family.stage(S[:, p - 1], S[:, grid.family.right_index(p - 1)], 1.0)
+        F = ca.vertcat(F, ca.vec(swept[1]), pw_f(yN[n], yN[:n], u_end, params, w, e))
     return {"F": ca.Function("F", [z, data, w], [F]), "FJ": ca.Function("FJ", [z, data, w], [F, ca.jacobian(F, z)])}

@@ -9,6 +9,10 @@ adds its own integrands and outputs (smoothed constraint integrals, penalty
 terms); numbers that change between its outer steps (ε, γ, δ) enter as the
 symbol vector ``w``, never as constants, so changing them rebuilds nothing.
 The strategy's own decision variables (ε of the exact penalty) are ``e``.
+
+A strategy may also impose an expression of (t, x, u, p, w, e) at every point of the
+sweep (``add_pointwise``): one NLP row per RK stage point and one at T, after the
+outputs (``point_count``, ``bounds_g``, ``output_names`` give their number, bounds and names).
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ class FunctionalSet:
     integrand_names: list = field(default_factory=list)
     measures: list = field(default_factory=list)
     outputs: list = field(default_factory=list)
+    pointwise: list = field(default_factory=list)
 
     def __post_init__(self):
         pb = self.layout.problem
@@ -101,6 +106,25 @@ class FunctionalSet:
     def add(self, name: str, expr, lower: float = 0.0, upper: float = 0.0) -> None:
         """Append the constraint lower ≤ expr ≤ upper named ``name``."""
         self.outputs.append(Output(name, ca.SX(expr), float(lower), float(upper)))
+
+    def add_pointwise(self, name: str, expr, lower: float = -np.inf, upper: float = 0.0) -> None:
+        """Append lower ≤ expr(t, x, u, p, w, e) ≤ upper at every point of the sweep.
+
+        The points are the RK stage points of every step, in time order (stage i of a step at
+        t_j + c_i h θ, its stage state and stage control, as the integrands see them), then the
+        final time T with the control at T: ``point_count`` rows per expression, after the outputs.
+        """
+        self.pointwise.append(Output(name, ca.SX(expr), float(lower), float(upper)))
+
+    @property
+    def point_count(self) -> int:
+        """How many points a pointwise expression is imposed at: N·stages + 1 (0 without one)."""
+        if not self.pointwise:
+            return 0
+        from .integrate import tableau
+
+        grid = self.layout.grid
+        return grid.p * grid.steps * tableau(grid.scheme).stages + 1
 
     def set_objective(self, expr) -> None:
         """Make ``expr`` the objective (outputs[0]), replacing an earlier one."""
@@ -181,9 +205,13 @@ class FunctionalSet:
 
     @property
     def bounds_g(self) -> tuple[np.ndarray, np.ndarray]:
-        outs = self.outputs[1:]
-        return np.array([o.lower for o in outs]), np.array([o.upper for o in outs])
+        outs, k = self.outputs[1:], self.point_count
+        lower = np.concatenate([[o.lower for o in outs], np.tile([o.lower for o in self.pointwise], k)])
+        upper = np.concatenate([[o.upper for o in outs], np.tile([o.upper for o in self.pointwise], k)])
+        return lower, upper
 
     @property
     def output_names(self) -> list[str]:
-        return [o.name for o in self.outputs]
+        """The names of F's entries: the outputs, then ``name@j`` of pointwise expression ``name`` at point j."""
+        return [o.name for o in self.outputs] + [f"{o.name}@{j}" for j in range(self.point_count)
+                                                  for o in self.pointwise]

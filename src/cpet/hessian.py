@@ -14,6 +14,11 @@ per-interval piece is one small SX function of a single interval (m RK steps), m
 the p intervals, so the Hessian builds in milliseconds and costs about p·n_z² per call, where
 differentiating the fully inlined sweep twice builds a graph hundreds of times the sweep's.
 
+Pointwise constraints (``FunctionalSet.add_pointwise``) at the stage points of interval k are
+functions G_k(y_k, v_k) of the same interval; with their multipliers λ_k they enter as stage
+terms: μ_k = (∂I/∂y_k)ᵀ μ_{k+1} + ∇_y (λ_k·G_k), and the interval's Hessian is that of
+μ_{k+1}·I + λ_k·G_k.  Their value at T belongs to the end term L_Φ.
+
 Interior-point (waypoint) constraints read intermediate y_k; their layouts get no
 ``lagrangian_hessian`` (None), nor do inputs v_k not linear in z; the caller then
 differentiates the inlined graph instead.
@@ -24,7 +29,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .evaluate import _interval_function, _output_function, _point_function, _step_function
+from .evaluate import _interval_function, _output_function, _point_function, _pointwise_function, _step_function
 from .functionals import FunctionalSet
 from .integrate import tableau
 
@@ -39,19 +44,27 @@ def lagrangian_hessian(fs: FunctionalSet) -> ca.Function | None:
     grid, tab = lay.grid, tableau(lay.grid.scheme)
     n, nq, p = pb.n, len(fs.integrands), grid.p
     ny, nz, nw = n + 1 + nq, lay.n, fs.n_w
-    interval = _interval_function(_step_function(_point_function(fs), tab, lay, 1.0 / (p * grid.steps)),
+    pw_f = _pointwise_function(fs)
+    interval = _interval_function(_step_function(_point_function(fs), tab, lay, 1.0 / (p * grid.steps), pw_f),
                                   tab, pb.r, grid.steps, grid.family)
     inputs = _interval_inputs(fs)
     if inputs is None:
         return None
     V, P = inputs
     nv = V.size1_out(0)
+    npk = interval.size1_out(1) if pw_f is not None else 0           # pointwise rows per interval
     local = _local_functions(interval, pb.r, len(pb.params), lay.slices["extra"].stop - lay.slices["extra"].start,
                              ny, nv, nz, nw)
     phi = _terminal_hessian(fs, ny)
 
     z, data, w = ca.MX.sym("z", nz), ca.MX.sym("data", fs.n_data), ca.MX.sym("w", nw)
-    sigma, lam = ca.MX.sym("sigma"), ca.MX.sym("lam", len(fs.outputs) - 1)
+    n_out = len(fs.outputs) - 1
+    sigma, lam = ca.MX.sym("sigma"), ca.MX.sym("lam", n_out + npk * p + (len(fs.pointwise) if npk else 0))
+    if npk:
+        lam_end = ca.vertcat(lam[:n_out], lam[n_out + npk * p:])     # the outputs and the pointwise rows at T
+        Lk = ca.reshape(lam[n_out:n_out + npk * p], npk, p)           # λ_k of the stage points, npk × p
+    else:
+        lam_end, Lk = lam, ca.MX(0, p)
     Vk = V(z, data)                                                   # nv × p
     y0 = ca.vertcat(data[:n], 0, ca.MX.zeros(nq))
     Pk = ca.DM(P)                                                     # nv × (nz·p)
@@ -59,14 +72,15 @@ def lagrangian_hessian(fs: FunctionalSet) -> ca.Function | None:
     Y = ca.horzcat(y0, Ys)                                            # y_0 .. y_p
     S = ca.horzcat(ca.MX.zeros(ny, nz), Ss)                           # S_0 .. S_p (ny × nz blocks)
     yp, Sp = Y[:, p], S[:, p * nz:]
-    mu_p, Hphi = phi(yp, z, data, w, sigma, lam)
+    mu_p, Hphi = phi(yp, z, data, w, sigma, lam_end)
     rev = list(range(p - 1, 0, -1))                                   # μ_k for k = p−1 .. 1
     if rev:
-        mus = local["back"].mapaccum("back_sweep", len(rev))(mu_p, Y[:, rev], Vk[:, rev], ca.repmat(w, 1, len(rev)))
+        mus = local["back"].mapaccum("back_sweep", len(rev))(mu_p, Y[:, rev], Vk[:, rev], ca.repmat(w, 1, len(rev)),
+                                                             Lk[:, rev])
         M = ca.horzcat(mus[:, ::-1], mu_p)                            # μ_1 .. μ_p
     else:
         M = mu_p
-    Hsum = local["loc"].map("loc_sum", "serial", p, [5], [0])(Y[:, :p], Vk, M, S[:, :p * nz], Pk, w)
+    Hsum = local["loc"].map("loc_sum", "serial", p, [5], [0])(Y[:, :p], Vk, M, S[:, :p * nz], Pk, w, Lk)
     Wp = ca.vertcat(Sp, ca.MX.eye(nz))
     H = Hsum + ca.mtimes([Wp.T, Hphi, Wp])
     return ca.Function("lagrangian_hessian", [z, data, w, sigma, lam], [H])
@@ -92,35 +106,43 @@ def _interval_inputs(fs: FunctionalSet) -> tuple[ca.Function, np.ndarray] | None
 
 
 def _local_functions(interval, r, npar, ne, ny, nv, nz, nw) -> dict:
-    """The per-interval pieces: forward (y, S) step, costate step, and W_kᵀ ∇²(μ·I) W_k."""
+    """The per-interval pieces: forward (y, S) step, costate step, and W_kᵀ ∇²(μ·I + λ_k·G_k) W_k
+    (λ_k·G_k: the interval's pointwise rows, none without them)."""
     y, v, w, mu = ca.SX.sym("y", ny), ca.SX.sym("v", nv), ca.SX.sym("w", nw), ca.SX.sym("mu", ny)
     sk, sk1, th = v[:r], v[r:2 * r], v[2 * r]
     params, e = v[2 * r + 1:2 * r + 1 + npar], v[2 * r + 1 + npar:]
-    yn = interval(y, sk, sk1, th, params, w, e)
+    out = interval(y, sk, sk1, th, params, w, e)
+    yn, G = (out, ca.SX(0, 1)) if interval.n_out() == 1 else out
+    lk = ca.SX.sym("lam_k", G.numel())
+    stage = ca.dot(lk, G) if G.numel() else ca.SX(0)
     A, B = ca.jacobian(yn, y), ca.jacobian(yn, v)
-    Hloc = ca.hessian(ca.dot(mu, yn), ca.vertcat(y, v))[0]
+    Hloc = ca.hessian(ca.dot(mu, yn) + stage, ca.vertcat(y, v))[0]
     fwd_y, fwd_S = ca.SX.sym("Sy", ny, nz), ca.SX.sym("P", nv, nz)
     fwd = ca.Function("fwd", [y, fwd_y, v, fwd_S, w], [yn, ca.mtimes(A, fwd_y) + ca.mtimes(B, fwd_S)])
-    back = ca.Function("back", [mu, y, v, w], [ca.mtimes(A.T, mu)])
-    hloc = ca.Function("hloc", [y, v, mu, w], [Hloc])
+    back = ca.Function("back", [mu, y, v, w, lk], [ca.mtimes(A.T, mu) + ca.gradient(stage, y)])
+    hloc = ca.Function("hloc", [y, v, mu, w, lk], [Hloc])
     # W_kᵀ Hloc W_k in MX: the nz × nz products stay dense matrix products, not SX scalars
     ym, vm, mum, wm = ca.MX.sym("y", ny), ca.MX.sym("v", nv), ca.MX.sym("mu", ny), ca.MX.sym("w", nw)
-    Sm, Pm = ca.MX.sym("S", ny, nz), ca.MX.sym("P", nv, nz)
+    Sm, Pm, lkm = ca.MX.sym("S", ny, nz), ca.MX.sym("P", nv, nz), ca.MX.sym("lam_k", G.numel())
     W = ca.vertcat(Sm, Pm)
-    loc = ca.Function("loc", [ym, vm, mum, Sm, Pm, wm], [ca.mtimes([W.T, hloc(ym, vm, mum, wm), W])])
+    loc = ca.Function("loc", [ym, vm, mum, Sm, Pm, wm, lkm], [ca.mtimes([W.T, hloc(ym, vm, mum, wm, lkm), W])])
     return {"fwd": fwd, "back": back, "loc": loc}
 
 
 def _terminal_hessian(fs: FunctionalSet, ny: int) -> ca.Function:
-    """(y_p, z, data, w, σ, λ) -> (∇_y L_Φ, ∇²_{(y,z)} L_Φ) of L_Φ = σ Φ0 + λ·Φ_{1:} at the sweep's end."""
+    """(y_p, z, data, w, σ, λ) -> (∇_y L_Φ, ∇²_{(y,z)} L_Φ) of L_Φ = σ Φ0 + λ·Φ_{1:} at the sweep's end
+    (Φ_{1:}: the outputs, then the pointwise rows at T with the control at T)."""
     lay = fs.layout
-    n = lay.problem.n
+    n, p, fam = lay.problem.n, lay.grid.p, lay.grid.family
     yp, z, data, w = ca.SX.sym("y", ny), ca.SX.sym("z", lay.n), ca.SX.sym("data", fs.n_data), ca.SX.sym("w", fs.n_w)
-    sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", len(fs.outputs) - 1)
-    _, _, params = lay.split(z, data[n])
+    sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", len(fs.outputs) - 1 + len(fs.pointwise))
+    sig, _, params = lay.split(z, data[n])
     e = z[lay.slices["extra"]]
     F = _output_function(fs)(yp[n], yp[:n], params, w, e, yp[n + 1:], data[n + 1:], data[n],
                              ca.SX(0, 1), ca.SX(n, 0))
+    pw_f = _pointwise_function(fs)
+    if pw_f is not None:
+        F = ca.vertcat(F, pw_f(yp[n], yp[:n], fam.stage(sig[p - 1], sig[fam.right_index(p - 1)], 1.0), params, w, e))
     L = sigma * F[0] + (ca.dot(lam, F[1:]) if F.numel() > 1 else 0)
     H = ca.hessian(L, ca.vertcat(yp, z))[0]
     return ca.Function("phi", [yp, z, data, w, sigma, lam], [ca.gradient(L, yp), H])

@@ -8,12 +8,13 @@ from .continuation import ContinuationStrategy
 from .direct import Direct
 from .exact_penalty import ExactPenalty
 from .penalty import Penalty
+from .pointwise import Pointwise
 from .transcription import Transcription
 
 __all__ = ["Strategy", "Context", "Outcome", "ContinuationStrategy", "Direct", "Transcription", "Penalty",
-           "ExactPenalty", "STRATEGIES", "strategy_from"]
+           "ExactPenalty", "Pointwise", "STRATEGIES", "strategy_from"]
 
-STRATEGIES: dict[str, type[Strategy]] = {cls.name: cls for cls in (Direct, Transcription, Penalty, ExactPenalty)}
+STRATEGIES: dict[str, type[Strategy]] = {cls.name: cls for cls in (Direct, Transcription, Penalty, ExactPenalty, Pointwise)}
 """Name -> Strategy class: read by solve, sweeps, the CLI and its help text."""
 
 

@@ -1,0 +1,134 @@
+"""Pointwise enforcement with margins: the continuous constraints at every RK stage point.
+
+Not a strategy of the thesis: this is what a user of direct collocation or multiple shooting
+does.  Each continuous constraint g_i(t, x, u, p) ≤ 0 becomes the NLP inequalities
+
+    g_i(t_j, x_j, u_j, p) + η_i ≤ 0     at every stage point j of the RK sweep and at T,
+
+(``FunctionalSet.add_pointwise``: the stage states, controls and times the integrands of
+transcription and penalty see), with exact gradients by AD of the same sweep.  There is no
+smoothing parameter and no penalty weight, so an outer step is one NLP solve, judged by
+verify() (the dense DOP853 re-simulation on the user's own functions):
+
+* verified feasible and converged: done (SUCCESS); a margin wider than the gap it covers is
+  first lowered once and the NLP solved again (``Margins.relax``);
+* feasible after an early NLP stop: the iterate is kept (FEASIBLE) and the NLP resumed, up to
+  ``max_retries`` times;
+* violated: a terminal target missed by the RK grid's own discretization error shifts the
+  NLP's targets (``defect``); a violation between stage points raises η_i by 1.5× the gap
+  (``Margins.raise_for``) and the NLP is solved again from the last point; an NLP that stopped
+  early is resumed up to ``max_retries`` times; when none applies the margins stop helping and
+  the loop ends with what is known: the last verified iterate if there is one, else the
+  violated point with ``judge``'s status (never SUCCESS unverified).
+
+Compared (docs/strategies.md) with the thesis' three: constraint transcription (the MISER
+method, (2.8)-(2.12)), the penalty scheme of Algorithm 4.1 and the exact penalty of
+Chapter 5 (5.29)-(5.32), which impose the same g ≤ 0 through integrals of it.
+
+``margin0`` is a margin given from the start (a collocation user's back-off); recorded numbers
+per outer step: ``margin`` (the largest η_i).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import OptionsError
+from ..records import Action
+from .base import Context, Outcome, Strategy, budget, classify, judge, number, step_record, stopped
+from .defect import corrected_targets
+from .direct import base_functionals
+from .margins import Margins
+
+__all__ = ["Pointwise"]
+
+
+@dataclass(frozen=True)
+class Pointwise(Strategy):
+    """g_i + η_i ≤ 0 at every RK stage point, η raised where verify() finds a violation between
+    points (module docstring; a collocation-style enforcement, not in the thesis).
+
+    Parameters
+    ----------
+    margin0 : the margin η_i every constraint starts with (≥ 0; default 0).
+    max_outer : outer-step budget (NLP solves).
+    max_retries : how often an NLP that stopped early is resumed in a row.
+    """
+
+    name = "pointwise"
+    margin0: float = 0.0
+    max_outer: int = 12
+    max_retries: int = 2
+
+    def __post_init__(self):
+        own = "Pointwise"
+        object.__setattr__(self, "margin0", number(own, "margin0", self.margin0, lambda v: v >= 0,
+                                                   "give the starting margin η ≥ 0, e.g. 0 or 1e-4"))
+        object.__setattr__(self, "max_outer", budget(own, self.max_outer))
+        r = self.max_retries
+        if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < 0:
+            raise OptionsError(f"{own}.max_retries: got {r!r}; give an integer ≥ 0 (resumes of an NLP that "
+                               f"stopped early).")
+        object.__setattr__(self, "max_retries", int(r))
+
+    def functionals(self, layout):
+        """The cost, the standard constraints, and g_i + η_i ≤ 0 at every stage point and at T."""
+        pb = layout.problem
+        if not pb.path:
+            raise OptionsError("strategy: 'pointwise' imposes continuous constraints and the problem has none; "
+                               "use strategy='direct'.")
+        fs, J = base_functionals(layout, n_w=len(pb.path), w_names=[f"eta[{g.name}]" for g in pb.path])
+        fs.set_objective(J)
+        for g, expr in zip(pb.path, Margins.exprs(fs, 0)):
+            fs.add_pointwise(f"pointwise[{g.name}]", expr)
+        return fs
+
+    def run(self, ctx: Context) -> Outcome:
+        """The outer loop (module docstring)."""
+        margins = Margins.of(ctx.problem, 0)
+        margins.eta[:] = self.margin0
+        data, z = np.array(ctx.data, dtype=float), ctx.z0
+        best, retries = None, 0
+        res = ver = w = None
+        for _ in range(self.max_outer):
+            w = margins.eta.copy()
+            res = ctx.solve_nlp(w, z, data=data)
+            ver = ctx.verify(res.z)
+            action = classify(ctx, res, ver)
+            ctx.record(step_record(ctx, {"margin": margins.largest}, res, ver, action))
+            if action is Action.STOP:
+                return stopped(res, ver, w, best, ctx.tol)
+            z = res.z
+            if action in (Action.ACCEPT, Action.RETRY):
+                best = (res.z, w, *judge(res, ver, ctx.tol))
+                ctx.keep(res.z, w, ver)
+                if action is Action.RETRY and retries < self.max_retries:
+                    retries += 1
+                    continue
+                if margins.relax(ctx, ver):
+                    retries = 0
+                    continue
+                return Outcome(*best)
+            shifted = corrected_targets(ctx, res.z, w, data, ver)
+            if shifted is not None:
+                data, retries = shifted, 0
+            elif margins.raise_for(ctx, res.z, w, data, ver):
+                retries = 0
+            elif not res.success and retries < self.max_retries:
+                retries += 1
+            else:
+                break
+        return self._final(ctx, res, ver, w, best, margins)
+
+    def _final(self, ctx, res, ver, w, best, margins) -> Outcome:
+        """The last verified iterate with its own status, else the last point with what is known of it."""
+        steps = len(ctx.steps)
+        if best is not None:
+            z, w, status, message = best
+            return Outcome(z, w, status, f"{message}; the last verified iterate is kept (outer steps after it "
+                                         f"ended violated, largest η = {margins.largest:.3g})")
+        status, message = judge(res, ver, ctx.tol)
+        return Outcome(res.z, w, status, f"{message}; margins stopped helping after {steps} outer steps "
+                                         f"(largest η = {margins.largest:.3g})")

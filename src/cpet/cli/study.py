@@ -11,9 +11,11 @@ from .common import EXIT_FAILED, EXIT_OK, UsageError
 __all__ = ["STUDIES", "add_study_parsers", "cmd_study"]
 
 STUDIES = {  # command name -> (module of cpet.studies, one line of help)
-    "strategies": ("strategies", "transcription, penalty and exact penalty on the examples with path constraints"),
+    "strategies": ("strategies", "transcription, penalty, exact penalty and pointwise on the examples with path constraints"),
     "exact-penalty-rules": ("exact_penalty_rules", "Algorithm 5.1 as printed against the early stop (teo, crane, "
                                                    "rayleigh; equal and time-scaled)"),
+    "four-strategies": ("four_strategies", "transcription, penalty, exact penalty and pointwise enforcement side by "
+                                           "side (teo, crane, rayleigh; equal and time-scaled)"),
     "p100": ("p100", "p = 100 against the continuous optima (teo, crane, rayleigh)"),
     "robot-p": ("robot_p", "robot obstacle avoidance: δ vs the number of intervals p"),
     "windshear": ("windshear", "abort landing: minimum altitude vs windshear intensity k"),

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import OptionsError
 from ..records import Action
+from ..solution import Status
 from .base import Context, Outcome, Strategy, budget, classify, judge, number, step_record, stopped
 from .defect import corrected_targets
 from .direct import base_functionals
@@ -130,5 +131,8 @@ class Pointwise(Strategy):
             return Outcome(z, w, status, f"{message}; the last verified iterate is kept (outer steps after it "
                                          f"ended violated, largest η = {margins.largest:.3g})")
         status, message = judge(res, ver, ctx.tol)
+        if ver.ok and ver.max_violation > ctx.tol and status is not Status.VERIFY_FAILED:
+            name, v, t = ver.worst()      # judge names the worst item only for a converged NLP
+            message = f"{message}; {name} violated by {v:.3g} at t = {t:.6g} (tolerance {ctx.tol:g})"
         return Outcome(res.z, w, status, f"{message}; margins stopped helping after {steps} outer steps "
                                          f"(largest η = {margins.largest:.3g})")

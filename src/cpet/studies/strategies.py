@@ -23,7 +23,7 @@ from .pages import with_sections_of
 log = logging.getLogger(__name__)
 
 EXAMPLES = ["teo", "crane", "rayleigh"]
-STRATEGIES = ["transcription", "penalty", "exact-penalty"]
+STRATEGIES = ["transcription", "penalty", "exact-penalty", "pointwise"]
 
 
 def run_one(name: str, strategy: str) -> dict:

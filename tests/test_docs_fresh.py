@@ -11,7 +11,7 @@ benchmarks/results/attainability.json.
 
 docs/reproduction.md is rebuilt from the records ``cpet study reproduction --stored`` kept in
 benchmarks/results/reproduction.json.  Not checked here: docs/strategies*.md and docs/performance.md (their JSON is not stored in the repository), except
-the section of docs/strategies.md that compares the exact penalty's two rules.
+the sections of docs/strategies.md that compare the exact penalty's two rules and the four strategies.
 """
 
 from __future__ import annotations
@@ -121,4 +121,12 @@ def test_exact_penalty_rules_section_is_fresh(tmp_path, at_root):
     _run("exact_penalty_rules", ["--from-json", "benchmarks/results/exact_penalty_rules.json",
                                  "--markdown", str(page)])
     from cpet.studies.exact_penalty_rules import COMMAND
+    _same(page, ROOT / "docs" / "strategies.md", COMMAND)
+
+
+def test_four_strategies_section_is_fresh(tmp_path, at_root):
+    page = tmp_path / "strategies.md"
+    shutil.copy(ROOT / "docs" / "strategies.md", page)
+    _run("four_strategies", ["--from-json", "benchmarks/results/four_strategies.json", "--markdown", str(page)])
+    from cpet.studies.four_strategies import COMMAND
     _same(page, ROOT / "docs" / "strategies.md", COMMAND)

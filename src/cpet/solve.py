@@ -125,7 +125,7 @@ def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp=
     ----------
     problem : the Problem.
     grid : ControlGrid (default: 10 intervals, piecewise constant, time scaling on).
-    strategy : "direct", "transcription", "penalty", "exact-penalty", a Strategy, or None
+    strategy : "direct", "transcription", "penalty", "exact-penalty", "pointwise", a Strategy, or None
         (direct without continuous constraints, exact penalty with them).
     nlp : "slsqp" (default), "ipopt", or a backend object.
     guess : initial control: a constant, a function u(t), a decision vector, or an earlier Solution.

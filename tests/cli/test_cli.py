@@ -213,6 +213,26 @@ def test_solve_default_factory_and_p(user_file, tmp_path):
     assert "scalar-lq: solved" in proc.stdout and "p = 5" in proc.stdout
 
 
+POINTWISE_FILE = """
+    import cpet
+    from cpet import zoo
+
+    def problem():
+        return zoo.get("bryson-denham").problem(), cpet.ControlGrid(p=20, time_scaling=False)
+"""
+
+
+def test_solve_with_the_pointwise_strategy(tmp_path):
+    """``--strategy pointwise`` on Bryson–Denham, 20 equal intervals: CasADi + IPOPT collocation's optimum of
+    the same grid is 4.0225025 (benchmarks/results/zoo_reference.json; 2e-5 relative, as in tests/zoo)."""
+    (tmp_path / "bd.py").write_text(textwrap.dedent(POINTWISE_FILE))
+    proc = cpet("solve", "bd.py", "--strategy", "pointwise", "--out", tmp_path / "out", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    sol = Solution.load(tmp_path / "out" / "solution.json")
+    assert sol.strategy == "pointwise" and sol.success and sol.max_violation <= 1e-6
+    assert sol.cost == pytest.approx(4.022502547739485, rel=2e-5)
+
+
 def test_solve_failed_exits_1(user_file, tmp_path):
     proc = cpet("solve", f"{user_file}:unreachable", "--p", 4, cwd=tmp_path)
     assert proc.returncode == 1, proc.stdout + proc.stderr

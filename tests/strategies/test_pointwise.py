@@ -151,3 +151,18 @@ def test_a_starting_margin_backs_the_constraint_off():
     assert len(sol.outer) == 2 and last.values["margin"] < 0.2e-3
     assert sol.success and sol.max_violation <= 1e-6, sol.message
     assert 0.172700 * (1 - 1e-5) < sol.cost < first.cost
+
+
+def test_the_compact_form_for_c_code_has_the_same_rows():
+    """``codegen=True`` compiles the interval-mapped form (``evaluate._mapped_functions``): the same values and
+    Jacobian as the inlined sweep, round-off apart."""
+    from cpet.evaluate import _mapped_functions
+
+    lay = ControlGrid(p=4, family="linear", steps=3).layout(teo())
+    fs = Pointwise().functionals(lay)
+    ev = Evaluator(fs)
+    z = initial_z(lay, None) + 0.3 * np.random.default_rng(1).standard_normal(lay.n)
+    F, J = ev.values_and_jacobian(z, [0.02])
+    Fm, Jm = _mapped_functions(fs)["FJ"](z, ev.data, [0.02])
+    assert np.allclose(np.asarray(Fm).ravel(), F, rtol=1e-12, atol=1e-12)
+    assert np.allclose(np.asarray(Jm), J, rtol=1e-12, atol=1e-12)

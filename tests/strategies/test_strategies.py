@@ -17,6 +17,8 @@ from cpet.strategies import STRATEGIES as REGISTRY
 # bounds at the thesis' p with time scaling on
 BOUNDS = {"teo": 0.17270, "crane": 5.2550e-3, "rayleigh": 45.8048}
 STRATEGIES = [name for name in REGISTRY if name != "direct"]   # the strategies for continuous constraints
+# pointwise: one NLP row per RK stage point (1601 on teo), SLSQP's time-scaled cold start alone took 96 s under load
+FAST = [pytest.param(s, marks=pytest.mark.slow) if s == "pointwise" else s for s in STRATEGIES]
 
 
 def run(name, strategy):
@@ -24,7 +26,7 @@ def run(name, strategy):
     return sol
 
 
-@pytest.mark.parametrize("strategy", STRATEGIES)
+@pytest.mark.parametrize("strategy", FAST)
 def test_teo_every_strategy(strategy):
     sol = run("teo", strategy)
     assert sol.success, sol.message

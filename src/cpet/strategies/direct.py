@@ -35,7 +35,7 @@ class Direct(Strategy):
             names = [g.name for g in layout.problem.path]
             raise OptionsError(
                 f"strategy: the problem has continuous constraints {names}; 'direct' has no way to impose them. "
-                "Use strategy='exact-penalty', 'penalty' or 'transcription'."
+                "Use strategy='exact-penalty', 'penalty', 'transcription' or 'pointwise'."
             )
         fs, J = base_functionals(layout)
         fs.set_objective(J)

@@ -71,6 +71,8 @@ def test_a_violation_between_stage_points_raises_the_margin():
     assert last.action is Action.ACCEPT and last.values["margin"] > 0.0
     assert sol.success and sol.max_violation <= 1e-6, sol.message
     assert sol.cost == pytest.approx(0.172700, rel=2e-5)
+    from cpet.solution_facts import _margins
+    assert _margins(sol, teo()) == {"g": last.values["margin"]}      # what the figures and the report show
 
 
 def test_an_unverified_point_is_never_success():

@@ -74,6 +74,10 @@ class Pointwise(Strategy):
                                f"stopped early).")
         object.__setattr__(self, "max_retries", int(r))
 
+    def margin_offset(self, problem) -> int:
+        """Where the margins η start in the strategy numbers w: they are all of w."""
+        return 0
+
     def functionals(self, layout):
         """The cost, the standard constraints, and g_i + η_i ≤ 0 at every stage point and at T."""
         pb = layout.problem
@@ -82,13 +86,13 @@ class Pointwise(Strategy):
                                "use strategy='direct'.")
         fs, J = base_functionals(layout, n_w=len(pb.path), w_names=[f"eta[{g.name}]" for g in pb.path])
         fs.set_objective(J)
-        for g, expr in zip(pb.path, Margins.exprs(fs, 0)):
+        for g, expr in zip(pb.path, Margins.exprs(fs, self.margin_offset(pb))):
             fs.add_pointwise(f"pointwise[{g.name}]", expr)
         return fs
 
     def run(self, ctx: Context) -> Outcome:
         """The outer loop (module docstring)."""
-        margins = Margins.of(ctx.problem, 0)
+        margins = Margins.of(ctx.problem, self.margin_offset(ctx.problem))
         margins.eta[:] = self.margin0
         data, z = np.array(ctx.data, dtype=float), ctx.z0
         best, retries = None, 0

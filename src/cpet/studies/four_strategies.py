@@ -8,7 +8,9 @@ and the section ``four-strategies`` of docs/strategies.md.
     cpet study four-strategies --json benchmarks/results/four_strategies.json --markdown docs/strategies.md
 
 ``--update`` reruns only the given ``--examples`` × ``--grids`` × ``--strategies`` and replaces
-those rows of the existing JSON (so a long study can run in parts).
+those rows of the existing JSON (so a long study can run in parts).  A run stopped by a time limit
+on its invocation (``timeout 900 cpet study ...``) leaves no row; the JSON's ``unfinished`` list
+records it (example, grid, strategy, the limit in seconds) and the table shows it as not finished.
 """
 
 from __future__ import annotations
@@ -57,6 +59,12 @@ def _row(r: dict) -> str:
             f"{r['seconds']:.1f} | {r['cpu_seconds']:.1f} |")
 
 
+def _unfinished(u: dict) -> str:
+    """A run stopped by the time limit of the study's invocation (``unfinished`` in the JSON)."""
+    return (f"| {u['example']} | {u['grid']} | {u['strategy']} | — | — | not finished in {u['seconds']:.0f} s "
+            f"(wall, the limit) | — | — | — | — | > {u['seconds']:.0f} | — |")
+
+
 def markdown(data: dict) -> str:
     """The section: what was measured, how, and one row per example, grid and strategy."""
     rows = sorted(data["rows"], key=lambda r: (EXAMPLES.index(r["example"]) if r["example"] in EXAMPLES else 99,
@@ -81,6 +89,7 @@ def markdown(data: dict) -> str:
         "s (wall) | s (CPU) |",
         "|---|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|",
         *[_row(r) for r in rows],
+        *[_unfinished(u) for u in data.get("unfinished", [])],
         "",
         generated_line(COMMAND),
     ]
@@ -115,7 +124,12 @@ def run(args) -> str:
             fresh = {key(r): r for r in rows}
             old = json.loads(Path(args.json).read_text())["rows"]
             rows = [fresh.pop(key(r), r) for r in old] + list(fresh.values())
-        data = {"python": platform.python_version(), "machine": platform.machine(), "rows": rows}
+        unfinished = json.loads(Path(args.json).read_text()).get("unfinished", []) if args.update and \
+            Path(args.json).exists() else []
+        done = {(r["example"], r["grid"], r["strategy"]) for r in rows}
+        unfinished = [u for u in unfinished if (u["example"], u["grid"], u["strategy"]) not in done]
+        data = {"python": platform.python_version(), "machine": platform.machine(), "rows": rows,
+                **({"unfinished": unfinished} if unfinished else {})}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(data, indent=1))
     text = markdown(data)

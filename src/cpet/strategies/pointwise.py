@@ -26,7 +26,12 @@ method, (2.8)-(2.12)), the penalty scheme of Algorithm 4.1 and the exact penalty
 Chapter 5 (5.29)-(5.32), which impose the same g ≤ 0 through integrals of it.
 
 ``margin0`` is a margin given from the start (a collocation user's back-off); recorded numbers
-per outer step: ``margin`` (the largest η_i).
+per outer step: ``margin`` (the largest η_i).  ``warm()`` is the strategy itself: it has no loose
+starting parameters that could pull a good start away from the constraint boundary.
+
+A margin applies at every point, t = 0 and T included: where a fixed initial or terminal state
+sits on its bound (the crane: x5(0) = −1, x4(T) = 2.5) a raised margin of that constraint cannot
+be met at that point, whereas the integral strategies give a single point no weight.
 """
 
 from __future__ import annotations

@@ -67,9 +67,10 @@ def _unfinished(u: dict) -> str:
 
 def markdown(data: dict) -> str:
     """The section: what was measured, how, and one row per example, grid and strategy."""
-    rows = sorted(data["rows"], key=lambda r: (EXAMPLES.index(r["example"]) if r["example"] in EXAMPLES else 99,
-                                              list(GRIDS).index(r["grid"]), STRATEGIES.index(r["strategy"])))
-    dates = sorted({r["measured"] for r in rows})
+    runs = [(r, _row) for r in data["rows"]] + [(u, _unfinished) for u in data.get("unfinished", [])]
+    runs.sort(key=lambda run: (EXAMPLES.index(run[0]["example"]) if run[0]["example"] in EXAMPLES else 99,
+                               list(GRIDS).index(run[0]["grid"]), STRATEGIES.index(run[0]["strategy"])))
+    dates = sorted({r["measured"] for r, _ in runs})
     lines = [
         "## Pointwise enforcement next to the thesis' strategies",
         "",
@@ -88,8 +89,7 @@ def markdown(data: dict) -> str:
         "| example | grid | strategy | value | gap | status | max violation | outer | NLP it. | gradients | "
         "s (wall) | s (CPU) |",
         "|---|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|",
-        *[_row(r) for r in rows],
-        *[_unfinished(u) for u in data.get("unfinished", [])],
+        *[show(r) for r, show in runs],
         "",
         generated_line(COMMAND),
     ]

@@ -48,7 +48,6 @@ def test_time_scaled_cold_start_verifies():
     assert sol.max_violation <= 1e-6 and sol.terminal_error <= 1e-6 and sol.cost >= 4.0 - 1e-6
 
 
-@pytest.mark.slow
 def test_time_scaled_bryson_denham_with_the_start_pipeline():
     """Time scaling and the default start pipeline (cold, equal intervals, warm from them with the
     strategy's ``warm()``) on 10 intervals: verified, never below the continuous optimum 4/(9l) = 4

@@ -72,7 +72,7 @@ def random_system(n: int, seed: int = 0) -> Problem:
     )
 
 
-SOLVERS = {"ipopt": IPOPT(), "ipopt_lm": IPOPT(hessian="limited-memory"), "slsqp": "slsqp"}
+SOLVERS = {"ipopt": IPOPT(hessian="exact"), "ipopt_lm": IPOPT(hessian="limited-memory"), "slsqp": "slsqp"}
 """The NLP paths timed: IPOPT exact Hessian, IPOPT limited-memory, SLSQP."""
 
 

@@ -116,5 +116,11 @@ def test_bad_options_name_the_field(kw, match):
         IPOPT(**kw)
 
 
-def test_exact_hessian_is_the_default():
-    assert IPOPT().hessian == "exact" and IPOPT(hessian="limited-memory").hessian == "limited-memory"
+def test_the_default_hessian_is_exact_on_small_nlps_and_limited_memory_on_large_ones():
+    # the threshold is measured (EXACT_MAX_NZ's comment: benchmarks/scaling.py on teo-free)
+    from cpet.nlp.ipopt import EXACT_MAX_NZ
+
+    assert IPOPT().hessian == "auto"
+    assert IPOPT().hessian_for(EXACT_MAX_NZ) == "exact" and IPOPT().hessian_for(EXACT_MAX_NZ + 1) == "limited-memory"
+    assert IPOPT(hessian="exact").hessian_for(10_000) == "exact"
+    assert IPOPT(hessian="limited-memory").hessian_for(5) == "limited-memory"

@@ -9,8 +9,9 @@ Derivatives all come from the evaluator's inlined SX graph of the sweep (``cpet.
   (Theorems 3.3, 4.3, 5.1) that SLSQP uses;
 * the Hessian of the Lagrangian σ∇²F0 + Σ λ_i ∇²F_i by forward-over-reverse AD of the same
   graph (the second-order adjoint of the step map), its upper triangle built once per
-  structure and handed to nlpsol (``hess_lag``).  ``hessian="limited-memory"`` gives IPOPT's
-  L-BFGS approximation instead.
+  structure and handed to nlpsol (``hess_lag``), by default (``hessian="auto"``) up to
+  ``EXACT_MAX_NZ`` decisions; above, and with ``hessian="limited-memory"``, IPOPT's L-BFGS
+  approximation instead.
 
 Warm start: a solve whose NLP carries the multipliers of its start (``NLP.lam_z0``,
 ``NLP.lam_g0``, which ``SolveContext`` passes on when an outer step resumes from the point
@@ -38,7 +39,12 @@ __all__ = ["IPOPT"]
 
 _DERIVATIVES: dict = {}   # structure key -> (nlp dict, grad_f, jac_g, hess_lag)
 _SOLVERS: dict = {}
-HESSIANS = ("exact", "limited-memory")
+HESSIANS = ("auto", "exact", "limited-memory")
+#: ``hessian="auto"``: the exact Hessian up to this many decision variables, IPOPT's limited-memory
+#: one above.  The single-shooting Hessian is dense and its interval-wise assembly costs about
+#: p·n_z² per call: on teo-free (benchmarks/scaling.py) the exact path took 1.8 / 11.7 / 107 s at
+#: n_z = 160 / 320 / 640 where the limited-memory one took 0.65 / 1.1 / 3.2 s.
+EXACT_MAX_NZ = 200
 #: IPOPT's options of a warm start: the given point and multipliers are kept (pushed off the
 #: bounds by at most 1e-9) and the barrier parameter starts small.
 WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
@@ -55,15 +61,16 @@ class IPOPT(NLPBackend):
     tol : IPOPT's convergence tolerance on its scaled NLP error (IPOPT's default 1e-8; the exact
         penalty's ε^(−α) amplifies round-off in the gradient, so tighter values are rarely met).
     maxiter : iteration limit of one NLP solve (an outer loop goes on from where it stopped).
-    hessian : "exact" (default: forward-over-reverse AD of the sweep) or "limited-memory"
-        (IPOPT's quasi-Newton approximation).
+    hessian : "exact" (forward-over-reverse AD of the sweep), "limited-memory" (IPOPT's
+        quasi-Newton approximation) or "auto" (default: exact up to ``EXACT_MAX_NZ`` decision
+        variables, limited-memory above).
     warm_start : start from the multipliers of the previous outer step when the NLP carries them.
     """
 
     name = "ipopt"
     tol: float = 1e-8
     maxiter: int = 1000
-    hessian: str = "exact"
+    hessian: str = "auto"
     warm_start: bool = True
 
     def __post_init__(self):
@@ -77,13 +84,20 @@ class IPOPT(NLPBackend):
             raise OptionsError(f"IPOPT.warm_start: got {self.warm_start!r}; give True or False.")
         object.__setattr__(self, "tol", float(self.tol))
 
+    def hessian_for(self, n_z: int) -> str:
+        """The Hessian IPOPT uses on an NLP of ``n_z`` decisions: "exact" or "limited-memory"."""
+        if self.hessian == "auto":
+            return "exact" if n_z <= EXACT_MAX_NZ else "limited-memory"
+        return self.hessian
+
     def _solver(self, ev, warm: bool):
-        key = (ev.key, self.tol, self.maxiter, self.hessian, warm)
+        hessian = self.hessian_for(ev.function.size1_in(0))
+        key = (ev.key, self.tol, self.maxiter, hessian, warm)
         if key not in _SOLVERS:
-            nlp, derivatives = _derivatives(ev, self.hessian == "exact")
+            nlp, derivatives = _derivatives(ev, hessian == "exact")
             opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "show_eval_warnings": False,
                     "ipopt.tol": self.tol, "ipopt.max_iter": self.maxiter,
-                    "ipopt.hessian_approximation": self.hessian, **derivatives}
+                    "ipopt.hessian_approximation": hessian, **derivatives}
             if warm:
                 opts.update({f"ipopt.{k}": v for k, v in WARM.items()})
             stop = _StopOnCtrlC(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())

@@ -50,8 +50,15 @@ entry()
 
 
 def _start(args, cwd, env_extra=None) -> subprocess.Popen:
+    """The command as a user's terminal starts it: SIGINT at its default, also when this test run was
+    itself started with SIGINT ignored (``nohup``, ``cmd &`` in a script), which a child would inherit."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env_extra or {})}
-    return subprocess.Popen(args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    return subprocess.Popen(args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=_default_sigint)
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_for(proc: subprocess.Popen, marker: str, stream: str = "stderr", timeout: float = 240.0) -> list[str]:

@@ -33,26 +33,15 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import zoo_reference as zr  # noqa: E402
+from compare_casadi import _cold  # noqa: E402
 from machine import machine_info  # noqa: E402
 
-import cpet.evaluate as cev  # noqa: E402
 from cpet import zoo  # noqa: E402
 from cpet.grid import ControlGrid  # noqa: E402
 from cpet.solve import solve  # noqa: E402
 
 PASS_TOL = 1e-6
 N_SUB_MAX = 64
-
-
-def _cold() -> None:
-    """Forget every compiled structure so that each run pays its build."""
-    cev.clear_cache()
-    try:
-        from cpet.nlp import ipopt
-
-        ipopt._SOLVERS.clear()
-    except (ImportError, AttributeError):
-        pass
 
 
 def run_cpet(name: str, time_scaling: bool) -> dict:

@@ -88,31 +88,31 @@ class MaxminRun:
         if self.method == "epigraph-first":
             return self._grid_record()
         b, e, w = self.solution, self.epigraph_same_start, self.epigraph_warm
-        good = [s["epigraph"] for s in self.starts if s.get("epigraph_status") == "SUCCESS"]
         out = {"starts": list(self.starts), **self.resumed, "epigraph_same_start": e.cost,
                "epigraph_status": e.status.name, "epigraph_message": e.message, "epigraph_warm": w.cost,
                "epigraph_warm_status": w.status.name, "epigraph_warm_message": w.message,
                "agreement_rel_same_start": abs(b.cost - e.cost) / max(abs(b.cost), 1e-12),
-               "agreement_rel_warm": abs(b.cost - w.cost) / max(abs(b.cost), 1e-12),
-               "min_clearance": {k: {"min": v[0], "t": v[1]} for k, v in b.maxmin.min_clearance.items()},
-               "T": float(b.switching_times[-1])}
-        if good:
-            out["epigraph_best"] = max(good)
-            out["agreement_rel_best"] = abs(b.cost - max(good)) / max(abs(b.cost), 1e-12)
-        return out
+               "agreement_rel_warm": abs(b.cost - w.cost) / max(abs(b.cost), 1e-12)}
+        return {**out, **self._clearance_fields()}
 
     def _grid_record(self) -> dict:
         """The record of the epigraph-first pipeline: ``epigraph_same_start`` and ``epigraph_warm`` are
         the grid epigraph's verified δ from the start the bisection was confirmed from, ``epigraph_best``
         the largest over the starts."""
         b, g = self.solution, self.epigraph_same_start
-        good = [s["epigraph"] for s in self.starts if s.get("epigraph_status") == "SUCCESS"]
         agree = abs(b.cost - g.delta) / max(abs(b.cost), 1e-12)
         out = {"method": self.method, "starts": list(self.starts), **self.resumed, "epigraph_same_start": g.delta,
                "epigraph_status": "SUCCESS" if g.success else "FAILED", "epigraph_message": f"IPOPT: {g.ipopt}",
                "epigraph_warm": g.delta, "epigraph_warm_status": "SUCCESS" if g.success else "FAILED",
-               "agreement_rel_same_start": agree, "agreement_rel_warm": agree,
-               "min_clearance": {k: {"min": v[0], "t": v[1]} for k, v in b.maxmin.min_clearance.items()},
+               "agreement_rel_same_start": agree, "agreement_rel_warm": agree}
+        return {**out, **self._clearance_fields()}
+
+    def _clearance_fields(self) -> dict:
+        """The record's fields both pipelines share: the reported control's minimum clearances and T, and
+        the best successful epigraph δ over the starts with its agreement."""
+        b = self.solution
+        good = [s["epigraph"] for s in self.starts if s.get("epigraph_status") == "SUCCESS"]
+        out = {"min_clearance": {k: {"min": v[0], "t": v[1]} for k, v in b.maxmin.min_clearance.items()},
                "T": float(b.switching_times[-1])}
         if good:
             out["epigraph_best"] = max(good)

@@ -37,7 +37,7 @@ from .base import NLP, NLPBackend, NLPResult, NLPStatus, fixed_result
 
 __all__ = ["IPOPT"]
 
-_DERIVATIVES: dict = {}   # structure key -> (nlp dict, grad_f, jac_g, hess_lag)
+_DERIVATIVES: dict = {}   # structure key -> [nlp dict (MX), {grad_f, jac_g}, hess_lag, nlp dict (SX)]
 _SOLVERS: dict = {}
 HESSIANS = ("auto", "exact", "limited-memory")
 #: ``hessian="auto"``: the exact Hessian up to this many decision variables, IPOPT's limited-memory
@@ -143,8 +143,12 @@ class IPOPT(NLPBackend):
 
 
 def _derivatives(ev, exact: bool) -> tuple[dict, dict]:
-    """The scaled NLP {x: ζ, p: (data, w, D), f, g} on the evaluator's SX graph and its derivative
-    functions for nlpsol (built once per structure; the Hessian only when asked for)."""
+    """The scaled NLP {x: ζ, p: (data, w, D), f, g} for nlpsol and its derivative functions (built
+    once per structure; the Hessian only when asked for).
+
+    The NLP handed to nlpsol calls the evaluator's compiled function as one node (MX): nlpsol then
+    builds in milliseconds, where the inlined SX graph of the sweep took it seconds (6.3 s per
+    solver on a 32-state system with 400 RK steps).  The derivatives come from the inlined SX graph."""
     key = ev.key
     if key not in _DERIVATIVES:
         fun = ev.function
@@ -154,10 +158,13 @@ def _derivatives(ev, exact: bool) -> tuple[dict, dict]:
         f, g = F[0], F[1:]
         grad_f = ca.Function("cpet_grad_f", [zeta, par], [f, ca.gradient(f, zeta)])
         jac_g = ca.Function("cpet_jac_g", [zeta, par], [g, ca.jacobian(g, zeta)])
-        _DERIVATIVES[key] = [{"x": zeta, "p": par, "f": f, "g": g}, {"grad_f": grad_f, "jac_g": jac_g}, None]
+        zm, pm = ca.MX.sym("zeta", nz), ca.MX.sym("par", nd + nw + nz)
+        Fm = fun(pm[nd + nw:] * zm, pm[:nd], pm[nd:nd + nw])
+        _DERIVATIVES[key] = [{"x": zm, "p": pm, "f": Fm[0], "g": Fm[1:]}, {"grad_f": grad_f, "jac_g": jac_g}, None,
+                             {"x": zeta, "p": par, "f": f, "g": g}]
     entry = _DERIVATIVES[key]
     if exact and entry[2] is None:
-        entry[2] = _hess_lag(ev, entry[0])
+        entry[2] = _hess_lag(ev, entry[3])
     derivatives = dict(entry[1], **({"hess_lag": entry[2]} if exact else {}))
     return entry[0], derivatives
 

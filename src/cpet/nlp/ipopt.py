@@ -42,8 +42,8 @@ _SOLVERS: dict = {}
 HESSIANS = ("auto", "exact", "limited-memory")
 #: ``hessian="auto"``: the exact Hessian up to this many decision variables, IPOPT's limited-memory
 #: one above.  The single-shooting Hessian is dense and its interval-wise assembly costs about
-#: p·n_z² per call: on teo-free (benchmarks/scaling.py) the exact path took 1.8 / 11.7 / 107 s at
-#: n_z = 160 / 320 / 640 where the limited-memory one took 0.65 / 1.1 / 3.2 s.
+#: p·n_z² per call: on teo-free (benchmarks/scaling.py) the exact path took 1.4 / 9.8 / 88 s at
+#: n_z = 160 / 320 / 640 where the limited-memory one took 0.29 / 0.56 / 1.1 s.
 EXACT_MAX_NZ = 200
 #: IPOPT's options of a warm start: the given point and multipliers are kept (pushed off the
 #: bounds by at most 1e-9) and the barrier parameter starts small.

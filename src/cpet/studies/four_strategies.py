@@ -24,7 +24,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..examples import get
-from .pages import generated_line, today, write_section
+from .pages import generated_line, replaced_rows, today, write_section
 
 log = logging.getLogger(__name__)
 
@@ -119,15 +119,11 @@ def run(args) -> str:
                 for strategy in args.strategies.split(","):
                     rows.append(run_one(name, grid, strategy))
                     log.info("%s", json.dumps(rows[-1]))
-        if args.update and Path(args.json).exists():
-            key = lambda r: (r["example"], r["grid"], r["strategy"])  # noqa: E731
-            fresh = {key(r): r for r in rows}
-            old = json.loads(Path(args.json).read_text())["rows"]
-            rows = [fresh.pop(key(r), r) for r in old] + list(fresh.values())
-        unfinished = json.loads(Path(args.json).read_text()).get("unfinished", []) if args.update and \
-            Path(args.json).exists() else []
-        done = {(r["example"], r["grid"], r["strategy"]) for r in rows}
-        unfinished = [u for u in unfinished if (u["example"], u["grid"], u["strategy"]) not in done]
+        key = lambda r: (r["example"], r["grid"], r["strategy"])  # noqa: E731
+        stored = json.loads(Path(args.json).read_text()) if args.update and Path(args.json).exists() else {}
+        rows = replaced_rows(stored.get("rows", []), rows, key)
+        done = {key(r) for r in rows}
+        unfinished = [u for u in stored.get("unfinished", []) if key(u) not in done]
         data = {"python": platform.python_version(), "machine": platform.machine(), "rows": rows,
                 **({"unfinished": unfinished} if unfinished else {})}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -52,6 +52,13 @@ def write_section(path: Path, key: str, text: str, generator: str) -> None:
     path.write_text(new)
 
 
+def replaced_rows(stored: list[dict], fresh: list[dict], key) -> list[dict]:
+    """``stored`` with each row whose ``key(row)`` a row of ``fresh`` shares replaced by that row, in
+    place; the other rows of ``fresh`` appended (the ``--update`` of a study)."""
+    new = {key(r): r for r in fresh}
+    return [new.pop(key(r), r) for r in stored] + list(new.values())
+
+
 def with_sections_of(path: Path, text: str) -> str:
     """``text`` followed by the generated sections of the page at ``path`` (a page rewritten whole
     keeps the sections other generators wrote into it)."""

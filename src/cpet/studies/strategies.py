@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..examples import get
 from ..reproduce import reproduce
-from .pages import with_sections_of
+from .pages import replaced_rows, with_sections_of
 
 log = logging.getLogger(__name__)
 
@@ -94,9 +94,7 @@ def run(args) -> str:
             rows.append(run_one(name, strategy))
             log.info("%s", json.dumps(rows[-1]))
     if args.update and Path(args.json).exists():
-        fresh = {(r["example"], r["strategy"]): r for r in rows}
-        old = json.loads(Path(args.json).read_text())
-        rows = [fresh.pop((r["example"], r["strategy"]), r) for r in old] + list(fresh.values())
+        rows = replaced_rows(json.loads(Path(args.json).read_text()), rows, lambda r: (r["example"], r["strategy"]))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(rows, indent=1))
     Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)

@@ -28,6 +28,7 @@ from pathlib import Path
 from ..grid import ControlGrid
 from ..solve import solve
 from ..zoo import ZOO
+from .pages import replaced_rows
 
 __all__ = ["run_problem", "updated", "markdown", "parser", "run"]
 
@@ -62,9 +63,8 @@ def updated(earlier: dict, rows: list[dict], p: int | None, measured: str) -> di
     same problems (new problems appended), each marked with the date it was ``measured``; the
     run's other rows and its settings are kept.  The runs must share ``p`` (the zoo's own P: None)."""
     _same_p(earlier, p)
-    new = {r["name"]: dict(r, measured=measured) for r in rows}
-    kept = [new.pop(r["name"], r) for r in earlier["rows"]]
-    return {**earlier, "rows": kept + list(new.values())}
+    fresh = [dict(r, measured=measured) for r in rows]
+    return {**earlier, "rows": replaced_rows(earlier["rows"], fresh, lambda r: r["name"])}
 
 
 def _same_p(earlier: dict, p: int | None) -> None:

@@ -43,9 +43,10 @@ def test_plan_method_is_checked():
 
 
 @pytest.mark.slow
-def test_robot_one_obstacle_epigraph_first_matches_stored_record():
-    """robot-one-obstacle, p = 20: δ no lower than the stored record of the bisection from every start,
-    0.5568805904 (benchmarks/results/reproduction.json, measured 2026-12-22), to 1e-6 relative."""
+def test_robot_one_obstacle_epigraph_first_reaches_the_bisection_pipelines_delta():
+    """robot-one-obstacle, p = 20: δ no lower than the bisection pipeline's δ from every start,
+    0.5568805904 (the "bisection" run of benchmarks/results/maxmin_speed.json, measured 2026-12-22), to 1e-6
+    relative."""
     from cpet.examples import get
     from cpet.reproduce import reproduce
 

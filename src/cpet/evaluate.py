@@ -69,12 +69,23 @@ def clear_cache() -> None:
 @dataclass
 class _Compiled:
     fun: ca.Function        # (z, data, w) -> F, SX
-    fun_jac: ca.Function    # (z, data, w) -> (F, dF/dz), SX
+    graph: tuple            # (z, data, w, F): the SX graph of ``fun``, for its Jacobian
     parts: "_Parts"         # the pieces the on-request functions are built from
     s_grid: np.ndarray
     build_seconds: float
     fast: dict = field(default_factory=dict)  # codegen: {"fun": external, "fun_jac": external, "seconds": ...}
     aux: dict = field(default_factory=dict)   # lazily built on-request functions
+
+    def fun_jac(self) -> ca.Function:
+        """(z, data, w) -> (F, dF/dz), SX, built on first request: backends that differentiate the
+        graph themselves (IPOPT, the lifted NLP of multiple shooting) never ask for it, and
+        ``ca.jacobian`` of the whole sweep is most of a build (0.25 of 0.33 s on the robot arm)."""
+        if "FJ" not in self.aux:
+            start = time.perf_counter()
+            z, data, w, F = self.graph
+            self.aux["FJ"] = ca.Function("FJ", [z, data, w], [F, ca.jacobian(F, z)])
+            self.build_seconds += time.perf_counter() - start
+        return self.aux["FJ"]
 
 
 @dataclass
@@ -124,7 +135,7 @@ class Evaluator:
             self._c.fast.update(compiled(self.key, _mapped_functions(fs)))
             self.codegen_seconds = time.perf_counter() - start
         self._fun = self._c.fast.get("F", self._c.fun) if self.codegen else self._c.fun
-        self._fun_jac = self._c.fast.get("FJ", self._c.fun_jac) if self.codegen else self._c.fun_jac
+        self._fun_jac = self._c.fast.get("FJ") if self.codegen else None
         self.nfev = 0
         self.njev = 0
 
@@ -155,6 +166,8 @@ class Evaluator:
     def values_and_jacobian(self, z, w=(), data=None) -> tuple[np.ndarray, np.ndarray]:
         """F(z) and dF/dz: one forward sweep and its reverse (costate) sweep."""
         self.njev += 1
+        if self._fun_jac is None:
+            self._fun_jac = self._c.fun_jac()
         F, J = self._fun_jac(z, self._data(data), _w(w, self.fs.n_w))
         return np.asarray(F).reshape(-1), np.asarray(J)
 
@@ -313,13 +326,12 @@ def _compile(fs: FunctionalSet) -> _Compiled:
         u_end = fam.stage(sigma[p - 1], sigma[fam.right_index(p - 1)], 1.0)
         F = ca.vertcat(F, *points, pw_f(y[n], y[:n], u_end, params, w, e))
     fun = ca.Function("F", [z, data, w], [F])
-    fun_jac = ca.Function("FJ", [z, data, w], [F, ca.jacobian(F, z)])
 
     step_path = _step_path_function(step_f, path_f, n)
     parts = _Parts(step_path, path_f, out_f, n, n + 1 + nq, np.asarray(tab.c, dtype=float), m, p)
     seconds = time.perf_counter() - start
     log.info("compiled %s: %d steps, %d functionals, %.3f s", pb.name, p * m, F.numel(), seconds)
-    return _Compiled(fun, fun_jac, parts, np.linspace(0.0, 1.0, p * m + 1), seconds)
+    return _Compiled(fun, (z, data, w, F), parts, np.linspace(0.0, 1.0, p * m + 1), seconds)
 
 
 def _at_waypoints(Y, ks, n: int):

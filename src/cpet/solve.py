@@ -22,6 +22,7 @@ from .guess import initial_z
 from .nlp import NLP, NLPStatus, backend
 from .problem import Problem
 from .records import Names, OuterStep, Timing
+from .shooting import formulated
 from .solution import Solution, Status
 from .strategies import Strategy, strategy_from
 from .strategies.base import Outcome
@@ -65,10 +66,10 @@ class SolveContext:
         ev = self.evaluator if evaluator is None else evaluator
         lbg, ubg = ev.fs.bounds_g
         z0 = np.asarray(z0, dtype=float)
-        lam_z0, lam_g0 = self._multipliers(ev, z0)
+        lam_z0, lam_g0, lam_lifted0 = self._multipliers(ev, z0)
         nlp = NLP(ev, np.asarray(w, dtype=float), z0,
                   self.lbz if lbz is None else lbz, self.ubz if ubz is None else ubz, lbg, ubg,
-                  scale=self.scale, data=data, lam_z0=lam_z0, lam_g0=lam_g0)
+                  scale=self.scale, data=data, lam_z0=lam_z0, lam_g0=lam_g0, lam_lifted0=lam_lifted0)
         res = self.backend.solve(nlp)
         self.nit += res.nit
         self._last = (ev, res) if res.lam_z is not None and res.lam_g is not None else None
@@ -81,13 +82,13 @@ class SolveContext:
     def _multipliers(self, ev, z0):
         """The multipliers of the previous solve when this one resumes from (near) its point on the
         same functionals, within WARM_RADIUS of the typical magnitudes (a warm start of a backend
-        that reports multipliers), else (None, None)."""
+        that reports multipliers), else (None, None, None)."""
         if self._last is None or self._last[0] is not ev:
-            return None, None
+            return None, None, None
         D = np.ones_like(z0) if self.scale is None else np.asarray(self.scale, dtype=float)
         if np.max(np.abs(z0 - self._last[1].z) / D, initial=0.0) > WARM_RADIUS:
-            return None, None
-        return self._last[1].lam_z, self._last[1].lam_g
+            return None, None, None
+        return self._last[1].lam_z, self._last[1].lam_g, self._last[1].lam_lifted
 
     def verify(self, z):
         """The judge's Verification of ``z``; the same z twice in a row is judged once (the final
@@ -132,7 +133,8 @@ class SolveContext:
 
 def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp="slsqp", *, guess=None,
           tol: float = 1e-6, verify_points: int = 10_000, callback: Callable[[OuterStep], None] | None = None,
-          throw: bool = False, starts=None, client=None, inner_check: str = "screened") -> Solution:
+          throw: bool = False, starts=None, client=None, inner_check: str = "screened",
+          formulation: str = "auto") -> Solution:
     """Solve an optimal control problem by control parameterization.
 
     Parameters
@@ -168,7 +170,8 @@ def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp=
     _check_inputs(problem, grid, tol, verify_points, callback)
     _check_inner_check(inner_check)
     grid = ControlGrid() if grid is None else grid
-    strat, backend_, plan = strategy_from(strategy, problem), backend(nlp), starts_from(starts)
+    strat, plan = strategy_from(strategy, problem), starts_from(starts)
+    backend_ = formulated(backend(nlp), formulation, strat, grid)
     _check_size(problem, grid, strat, backend_)
     kw = dict(tol=tol, verify_points=verify_points, callback=callback, inner_check=inner_check)
     with interrupts.guard():

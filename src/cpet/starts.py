@@ -200,7 +200,10 @@ def _polish_backend(backend_):
     """The NLP of the polish start: IPOPT with the exact Hessian of the Lagrangian — the given IPOPT's
     other options when the starts ran on IPOPT — and at least ``POLISH_MAXITER`` iterations."""
     from .nlp import IPOPT
+    from .shooting import MultipleShooting
 
+    if isinstance(backend_, MultipleShooting):
+        return MultipleShooting(_polish_backend(backend_.inner))
     if isinstance(backend_, IPOPT):
         return replace(backend_, hessian="exact", maxiter=max(backend_.maxiter, POLISH_MAXITER))
     return IPOPT(maxiter=POLISH_MAXITER)

@@ -55,6 +55,7 @@ class NLP:
     data: np.ndarray | None = None    # the evaluator's data vector; None: the problem's own
     lam_z0: np.ndarray | None = None  # multipliers of the bounds on z at z0 (a warm start); None: cold
     lam_g0: np.ndarray | None = None  # multipliers of the constraints at z0
+    lam_lifted0: tuple | None = None  # a formulation's own multipliers at z0 (``cpet.shooting``); None: cold
 
     def typical(self) -> np.ndarray:
         """The typical magnitude of each z entry (variable scaling; ones when not given)."""
@@ -89,6 +90,7 @@ class NLPResult:
     njev: int
     lam_z: np.ndarray | None = None   # multipliers at z of the bounds on z (None: the backend has none)
     lam_g: np.ndarray | None = None   # multipliers at z of the constraints
+    lam_lifted: tuple | None = None   # a formulation's own multipliers (``cpet.shooting``: continuity rows)
 
     @property
     def success(self) -> bool:

@@ -84,14 +84,15 @@ class IPOPT(NLPBackend):
             raise OptionsError(f"IPOPT.warm_start: got {self.warm_start!r}; give True or False.")
         object.__setattr__(self, "tol", float(self.tol))
 
-    def hessian_for(self, n_z: int) -> str:
-        """The Hessian IPOPT uses on an NLP of ``n_z`` decisions: "exact" or "limited-memory"."""
+    def hessian_for(self, n_z: int, dense: bool = True) -> str:
+        """The Hessian IPOPT uses on an NLP of ``n_z`` decisions: "exact" or "limited-memory" (with
+        "auto", a sparse Hessian, as of multiple shooting, is exact at every size)."""
         if self.hessian == "auto":
-            return "exact" if n_z <= EXACT_MAX_NZ else "limited-memory"
+            return "exact" if n_z <= EXACT_MAX_NZ or not dense else "limited-memory"
         return self.hessian
 
     def _solver(self, ev, warm: bool):
-        hessian = self.hessian_for(ev.function.size1_in(0))
+        hessian = self.hessian_for(ev.function.size1_in(0), getattr(ev, "dense_hessian", True))
         key = (ev.key, self.tol, self.maxiter, hessian, warm)
         if key not in _SOLVERS:
             nlp, derivatives = _derivatives(ev, hessian == "exact")
@@ -150,13 +151,15 @@ def _derivatives(ev, exact: bool) -> tuple[dict, dict]:
     builds in milliseconds, where the inlined SX graph of the sweep took it seconds (6.3 s per
     solver on a 32-state system with 400 RK steps).  The derivatives come from the inlined SX graph."""
     key = ev.key
+    if getattr(ev, "graph_derivatives", False):
+        return _graph_nlp(ev), {}
     if key not in _DERIVATIVES:
         fun = ev.function
         nz, nd, nw = fun.size1_in(0), fun.size1_in(1), fun.size1_in(2)
         zeta, par = ca.SX.sym("zeta", nz), ca.SX.sym("par", nd + nw + nz)
         F = fun(par[nd + nw:] * zeta, par[:nd], par[nd:nd + nw])
         f, g = F[0], F[1:]
-        grad_f = ca.Function("cpet_grad_f", [zeta, par], [f, ca.gradient(f, zeta)])
+        grad_f = ca.Function("cpet_grad_f", [zeta, par], [f, ca.densify(ca.gradient(f, zeta))])
         jac_g = ca.Function("cpet_jac_g", [zeta, par], [g, ca.jacobian(g, zeta)])
         zm, pm = ca.MX.sym("zeta", nz), ca.MX.sym("par", nd + nw + nz)
         Fm = fun(pm[nd + nw:] * zm, pm[:nd], pm[nd:nd + nw])
@@ -167,6 +170,18 @@ def _derivatives(ev, exact: bool) -> tuple[dict, dict]:
         entry[2] = _hess_lag(ev, entry[3])
     derivatives = dict(entry[1], **({"hess_lag": entry[2]} if exact else {}))
     return entry[0], derivatives
+
+
+def _graph_nlp(ev) -> dict:
+    """The scaled NLP as one MX graph of the evaluator's function, for nlpsol to differentiate
+    itself (its gradient, Jacobian and exact Hessian keep the graph's sparsity)."""
+    if ev.key not in _DERIVATIVES:
+        fun = ev.function
+        nz, nd, nw = fun.size1_in(0), fun.size1_in(1), fun.size1_in(2)
+        zm, pm = ca.MX.sym("zeta", nz), ca.MX.sym("par", nd + nw + nz)
+        Fm = fun(pm[nd + nw:] * zm, pm[:nd], pm[nd:nd + nw])
+        _DERIVATIVES[ev.key] = [{"x": zm, "p": pm, "f": Fm[0], "g": Fm[1:]}]
+    return _DERIVATIVES[ev.key][0]
 
 
 def _hess_lag(ev, nlp: dict) -> ca.Function:

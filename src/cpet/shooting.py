@@ -1,0 +1,277 @@
+"""Multiple shooting: the interval-boundary states become decisions, continuity becomes constraints.
+
+Single shooting (``cpet.evaluate``) integrates the time-scaled system (3.13) once from x0
+through all p intervals, so every functional depends on every decision before it and its
+Hessian is dense.  Multiple shooting lifts the NLP: the states x at the interior boundaries
+s = k/p, X_1 … X_{p−1}, are decisions too.  Interval k starts from (X_k, t_k, 0), with
+X_0 = x0 and t_k = Σ_{j<k} θ_j / p, and the continuity constraints
+
+    I_k^x(X_k, σ_k, σ_{k+1}, θ_k, p) − X_{k+1} = 0 ,   k = 0 … p−2,
+
+tie them together, where I_k is the same m-step RK map of interval k as in single shooting.
+The integrals Q of (3.8) are not lifted: each interval integrates its own part from 0 and
+Q = Σ_k ΔQ_k, so a cost or a penalty integral is as exact as in single shooting and not only
+to the continuity tolerance (lifted, a constraint-violation integral Δ of order 1e-10 can hide
+in a continuity residual of 1e-8).  Every functional then reads the last interval's states
+and the interval sums, each pointwise row of interval k reads (X_k, t_k, σ_k, θ_k) only, and
+the constraint Jacobian and the Hessian of the Lagrangian are block-sparse (one block per
+interval, coupled through the switching times, the system parameters and the strategy's
+variables).  At a point where continuity holds the
+lifted functionals equal the single-shooting ones, so the same strategies, verify() and
+Solution sit on top: :class:`MultipleShooting` wraps an NLP backend, lifts each NLP it is
+given, and hands back the control decisions z with the single-shooting values at z.
+
+The boundary states start from the single-shooting sweep of the start point (continuity holds
+there), unless that sweep runs away (``ShootingEvaluator.lift``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import casadi as ca
+import numpy as np
+
+from .errors import OptionsError
+from .evaluate import _at_waypoints, _interval_function, _output_function, _pointwise_function, _point_function
+from .evaluate import _step_function
+from .integrate import tableau
+from .nlp.base import NLP, NLPBackend, NLPResult
+
+__all__ = ["MultipleShooting", "ShootingEvaluator", "FORMULATIONS", "formulated"]
+
+FORMULATIONS = ("auto", "single-shooting", "multiple-shooting")
+"""``solve(formulation=...)``: "auto" (``formulated``'s rule), or either one for every NLP of the solve."""
+#: A start whose single-shooting sweep carries a state beyond this many times its scale
+#: (max(|x0|, |target|, 1)) starts the boundary states on a straight line instead (``lift``).
+GROWTH = 1e3
+_LIFTED: dict = {}   # structure key of the single-shooting evaluator -> (F, (F, dF/dz), build seconds)
+
+
+def _lifted_functions(fs) -> tuple[ca.Function, ca.Function, float]:
+    """F(ζ, data, w) of the lifted NLP and (F, dF/dζ), ζ = (z, X_1 … X_{p−1}): the single-shooting
+    functionals (outputs, then pointwise rows), then the continuity rows.
+
+    One MX graph over the interval function (SX, m RK steps) mapped over the p intervals: it
+    builds in milliseconds, and CasADi differentiates it interval by interval (the derivatives of
+    the map are maps of the interval's derivatives), which keeps the Jacobian and the Hessian of
+    the Lagrangian block-sparse."""
+    start = time.perf_counter()
+    lay, pb = fs.layout, fs.layout.problem
+    grid, tab = lay.grid, tableau(lay.grid.scheme)
+    n, nq, p, fam = pb.n, len(fs.integrands), grid.p, grid.family
+    pw_f = _pointwise_function(fs)
+    interval = _interval_function(_step_function(_point_function(fs), tab, lay, 1.0 / (p * grid.steps), pw_f),
+                                  tab, pb.r, grid.steps, fam)
+    zeta = ca.MX.sym("zeta", lay.n + n * (p - 1))
+    data, w = ca.MX.sym("data", fs.n_data), ca.MX.sym("w", fs.n_w)
+    z, X = zeta[: lay.n], ca.reshape(zeta[lay.n:], n, p - 1)
+    x0, T_fixed, targets = data[:n], data[n], data[n + 1:]
+    S, Sk, Sk1, TH, params, e = _interval_columns(lay, z, T_fixed)
+    t_start = ca.mtimes(TH, ca.DM(np.triu(np.ones((p, p)), 1))) / p          # t_k = Σ_{j<k} θ_j / p
+    starts = ca.vertcat(ca.horzcat(x0, X), t_start, ca.MX.zeros(nq, p))
+    out = interval.map("intervals", "serial", p, [4, 5, 6], [])(starts, Sk, Sk1, TH, params, w, e)
+    ends = out if pw_f is None else out[0]
+    yN = ca.vertcat(ends[: n + 1, p - 1], ca.sum2(ends[n + 1:, :]))           # Q = Σ_k ΔQ_k
+    tw, xw = _at_waypoints(ca.horzcat(starts, yN), lay.waypoint_k, n)
+    F = _output_function(fs)(yN[n], yN[:n], params, w, e, yN[n + 1:], targets, T_fixed, tw, xw)
+    if pw_f is not None:   # the pointwise rows, as in single shooting: every stage point, then T
+        u_end = fam.stage(S[:, p - 1], S[:, fam.right_index(p - 1)], 1.0)
+        F = ca.vertcat(F, ca.vec(out[1]), pw_f(yN[n], yN[:n], u_end, params, w, e))
+    F = ca.vertcat(F, ca.vec(ends[:n, : p - 1] - X))
+    fun = ca.Function("F_ms", [zeta, data, w], [F])
+    fun_jac = ca.Function("FJ_ms", [zeta, data, w], [F, ca.jacobian(F, zeta)])
+    return fun, fun_jac, time.perf_counter() - start
+
+
+def _interval_columns(lay, z, T_fixed):
+    """(S, σ_k columns, σ_{k+1} columns, θ_k row, params, e) of the p intervals from z (MX)."""
+    pb, grid, sl = lay.problem, lay.grid, lay.slices
+    p = grid.p
+    S = ca.reshape(z[sl["sigma"]], pb.r, lay.n_nodes)
+    offset = grid.family.right_index(0)
+    if grid.time_scaling:
+        TH = ca.reshape(z[sl["theta"]], 1, p)
+    elif pb.free_T:
+        TH = ca.repmat(z[sl["T"]], 1, p)
+    elif lay.fixed_theta is not None:
+        TH = T_fixed * ca.DM(lay.fixed_theta).T
+    else:
+        TH = ca.repmat(T_fixed, 1, p)
+    return S, S[:, :p], S[:, offset:offset + p], TH, z[sl["params"]], z[sl["extra"]]
+
+
+class ShootingEvaluator:
+    """The lifted NLP's functionals and exact Jacobian, built on a single-shooting Evaluator.
+
+    Decisions ζ = (z, vec(X)), X = [X_1 … X_{p−1}] (n × p−1);
+    F(ζ) = (the base evaluator's functionals with interval k started from X_k, the continuity
+    residuals).  Its function is an MX graph whose derivatives CasADi takes itself, block-sparse
+    (``graph_derivatives``): IPOPT gets the graph and no derivative functions of cpet's own.
+    """
+
+    dense_hessian = False
+    graph_derivatives = True
+
+    def __init__(self, base):
+        self.base, self.fs, self.problem = base, base.fs, base.problem
+        self.data, self.layout = base.data, base.layout
+        self.key = base.key + ":multiple-shooting"
+        self.rebuilt = base.key not in _LIFTED
+        if self.rebuilt:
+            _LIFTED[base.key] = _lifted_functions(base.fs)
+        self._fun, self._fun_jac, self._seconds = _LIFTED[base.key]
+        grid = base.layout.grid
+        self.n_z, self.n_lift = base.layout.n, base.problem.n * (grid.p - 1)
+        self.nfev = self.njev = 0
+
+    @property
+    def build_seconds(self) -> float:
+        return self._seconds if self.rebuilt else 0.0
+
+    @property
+    def function(self) -> ca.Function:
+        return self._fun
+
+    def values(self, zeta, w=(), data=None) -> np.ndarray:
+        self.nfev += 1
+        return np.asarray(self._fun(zeta, self._data(data), _w(w, self.fs.n_w))).reshape(-1)
+
+    def values_and_jacobian(self, zeta, w=(), data=None):
+        self.njev += 1
+        F, J = self._fun_jac(zeta, self._data(data), _w(w, self.fs.n_w))
+        return np.asarray(F).reshape(-1), np.asarray(J)
+
+    def _data(self, data) -> np.ndarray:
+        return self.data if data is None else np.asarray(data, dtype=float)
+
+    def trajectory(self, zeta, w=(), data=None):
+        """The single-shooting trajectory of the control part of ζ (for diagnoses)."""
+        return self.base.trajectory(np.asarray(zeta)[: self.n_z], w, data)
+
+    def lift(self, z, w, data) -> np.ndarray:
+        """ζ = (z, boundary states): those of z's single-shooting sweep, where continuity holds
+        exactly; a state that this sweep carries beyond ``GROWTH`` times its own scale (``_scales``),
+        or to NaN, starts on the straight line from x0 to its terminal target (x0 without one)
+        instead: an unstable sweep is what multiple shooting need not follow."""
+        Y, _ = self.base._sweep(np.asarray(z, dtype=float), _w(w, self.fs.n_w), self._data(data))
+        grid, n = self.layout.grid, self.problem.n
+        X = np.array(Y[:n, grid.steps:grid.steps * grid.p:grid.steps])   # x at s = k/p, k = 1 … p−1
+        x0, target, scale = _scales(self.problem)
+        with np.errstate(invalid="ignore"):
+            wild = ~np.all(np.isfinite(X) & (np.abs(X) <= GROWTH * scale[:, None]), axis=1)
+        if wild.any():
+            X[wild] = (x0[:, None] + np.outer(target - x0, np.arange(1, grid.p) / grid.p))[wild]
+        return np.concatenate([z, X.reshape(-1, order="F")])
+
+    def typical(self, zeta, D) -> np.ndarray:
+        """Typical magnitudes of ζ: D for z; for each boundary state the largest |X| of its state
+        over the boundaries, at least the state's scale (``_scales``)."""
+        X = np.abs(np.asarray(zeta[self.n_z:]).reshape(self.problem.n, -1, order="F"))
+        mag = np.maximum(X.max(axis=1, initial=0.0), _scales(self.problem)[2])
+        return np.concatenate([np.asarray(D, dtype=float), np.tile(mag, X.shape[1])])
+
+
+def _scales(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x0, the terminal target of each state (x0 without one), max(|x0|, |target|, 1)) per state."""
+    x0 = np.asarray(problem.x0, dtype=float)
+    target = np.array([problem.terminal.get(name, x0[i]) for i, name in enumerate(problem.states)], dtype=float)
+    return x0, target, np.maximum(np.maximum(np.abs(x0), np.abs(target)), 1.0)
+
+
+def _w(w, n_w: int) -> np.ndarray:
+    w = np.asarray(w, dtype=float).reshape(-1)
+    if w.size != n_w:
+        raise ValueError(f"w: got {w.size} strategy numbers, the functionals take {n_w}.")
+    return w
+
+
+@dataclass(frozen=True, repr=False)
+class MultipleShooting(NLPBackend):
+    """An NLP backend on the multiple-shooting lift of every NLP it solves.
+
+    ``inner`` solves the lifted NLP (IPOPT by default: its exact Hessian is then block-sparse).
+    The result carries the control decisions z, the single-shooting functionals at z, the
+    multipliers of the original rows, and in ``lam_lifted`` those of the continuity rows (a warm
+    start of the next outer step).
+    """
+
+    inner: NLPBackend = field(default=None)
+
+    def __post_init__(self):
+        inner = self.inner
+        if inner is None:
+            from .nlp.ipopt import IPOPT
+
+            inner = IPOPT()
+        if isinstance(inner, MultipleShooting) or not isinstance(inner, NLPBackend):
+            raise OptionsError(f"MultipleShooting.inner: got {inner!r}; give an NLP backend such as IPOPT() or SLSQP().")
+        object.__setattr__(self, "inner", inner)
+
+    @property
+    def name(self) -> str:
+        return f"{self.inner.name}, multiple shooting"
+
+    def check_size(self, n: int, m: int) -> None:
+        self.inner.check_size(n, m)
+
+    def settings(self) -> dict:
+        return {"formulation": "multiple-shooting", **self.inner.settings()}
+
+    def solve(self, nlp: NLP, callback=None) -> NLPResult:
+        """Lift ``nlp``, solve it with ``inner``, return the control part."""
+        base = nlp.evaluator
+        ev = ShootingEvaluator(base)
+        zeta0 = ev.lift(np.clip(nlp.z0, nlp.lbz, nlp.ubz), nlp.w, nlp.data)
+        inf = np.full(ev.n_lift, np.inf)
+        lam_z0, lam_g0 = nlp.lam_z0, nlp.lam_g0
+        if lam_z0 is not None and lam_g0 is not None:
+            lz, lg = nlp.lam_lifted0 if nlp.lam_lifted0 is not None else (np.zeros(ev.n_lift), np.zeros(ev.n_lift))
+            lam_z0, lam_g0 = np.concatenate([lam_z0, lz]), np.concatenate([lam_g0, lg])
+        lifted = NLP(ev, nlp.w, zeta0, np.concatenate([nlp.lbz, -inf]), np.concatenate([nlp.ubz, inf]),
+                     np.concatenate([nlp.lbg, np.zeros(ev.n_lift)]), np.concatenate([nlp.ubg, np.zeros(ev.n_lift)]),
+                     scale=ev.typical(zeta0, nlp.typical()), data=nlp.data, lam_z0=lam_z0, lam_g0=lam_g0)
+        res = self.inner.solve(lifted, callback)
+        nz, m = ev.n_z, nlp.lbg.size
+        z = np.clip(res.z[:nz], nlp.lbz, nlp.ubz)
+        F = nlp.values(z)
+        out = replace(res, z=z, f=float(F[0]))
+        if res.lam_z is not None and res.lam_g is not None:
+            out = replace(out, lam_z=res.lam_z[:nz], lam_g=res.lam_g[:m], lam_lifted=(res.lam_z[nz:], res.lam_g[m:]))
+        return out
+
+
+def formulated(backend_: NLPBackend, formulation: str, strategy=None, grid=None) -> NLPBackend:
+    """The backend that solves each NLP of ``strategy`` on ``grid`` in ``formulation`` (``FORMULATIONS``).
+
+    "auto" lifts the NLPs of IPOPT when the strategy keeps the problem's constraints as NLP rows
+    (``Direct``, ``Pointwise``) on equal intervals, and single-shoots everything else.  Measured
+    with ``benchmarks/shooting.py`` (zoo problems at p = 20, ``benchmarks/results/shooting.json``):
+    pointwise on IPOPT runs 1.5-3.5x faster lifted, to the same verified costs; the exact penalty's
+    constraint integrals are ~1e-10 near its optimum, below the continuity residuals IPOPT
+    tolerates, and lifted it runs slower or ends NUMERICAL (rayleigh time-scaled); with time
+    scaling the lifted NLP found worse local minima (the cart, 1.628 against 1.572).  SLSQP is
+    never lifted: its quasi-Newton QP subproblems are dense in the decisions, and the lifted NLP
+    has n·(p−1) more of them and as many equality rows (teo 34.7 s against 1.9 s).
+    """
+    if not isinstance(formulation, str) or formulation not in FORMULATIONS:
+        raise OptionsError(f"formulation: got {formulation!r}; use one of {FORMULATIONS} ('auto': multiple shooting "
+                           "for direct and pointwise solves on IPOPT with equal intervals, single shooting otherwise).")
+    if isinstance(backend_, MultipleShooting):
+        if formulation == "single-shooting":
+            raise OptionsError("formulation: 'single-shooting' with a MultipleShooting backend; give the inner backend "
+                               "itself, or formulation='multiple-shooting'.")
+        return backend_
+    if formulation == "multiple-shooting" or (formulation == "auto" and _lifts(backend_, strategy, grid)):
+        return MultipleShooting(backend_)
+    return backend_
+
+
+def _lifts(backend_: NLPBackend, strategy, grid) -> bool:
+    """Whether "auto" lifts: IPOPT, a strategy whose rows are the constraints themselves, equal intervals."""
+    from .nlp.ipopt import IPOPT
+    from .strategies import Direct, Pointwise
+
+    equal = grid is not None and not grid.time_scaling
+    return isinstance(backend_, IPOPT) and isinstance(strategy, (Direct, Pointwise)) and equal

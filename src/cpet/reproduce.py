@@ -14,13 +14,13 @@ __all__ = ["reproduce", "record_from"]
 
 
 def reproduce(example, p: int | None = None, strategy=None, nlp=None, callback=None, inner_check: str = "screened",
-              **kw) -> tuple[dict, object]:
+              formulation: str = "auto", **kw) -> tuple[dict, object]:
     """Solve ``example`` with its reproduction settings; return (record, Solution).
 
     ``p`` overrides the number of intervals (for a discrete example: its horizon keyword),
     ``strategy`` and ``nlp`` the solve settings, ``callback`` receives each outer step,
-    ``inner_check`` is solve()'s (a ``Problem`` only: a discrete example has its own exact check, a
-    maxmin its own pipeline), and ``kw`` are factory keywords.
+    ``inner_check`` and ``formulation`` are solve()'s (a ``Problem`` only: a discrete example has its
+    own exact check and evaluator, a maxmin its own pipeline), and ``kw`` are factory keywords.
     """
     from .discrete import DiscreteProblem
     from .discrete import solve as solve_discrete
@@ -42,7 +42,8 @@ def reproduce(example, p: int | None = None, strategy=None, nlp=None, callback=N
         sol = solve_discrete(problem, strategy or example.strategy, nlp or example.nlp, callback=callback)
     else:
         sol = solve(problem, example.grid_for(p, options), strategy or example.strategy, nlp or example.nlp,
-                    guess=example.guess, callback=callback, starts=example.starts, inner_check=inner_check)
+                    guess=example.guess, callback=callback, starts=example.starts, inner_check=inner_check,
+                    formulation=formulation)
     if sol.starts:
         extra["starts"] = {s.label: {"value": s.cost, "success": s.status == "SUCCESS", "status": s.status,
                                      "max_violation": s.max_violation, "seconds": s.seconds} for s in sol.starts}

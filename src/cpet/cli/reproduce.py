@@ -87,7 +87,7 @@ def _reproduce_one(ex, args, progress):
     try:
         with progress.task(ex.name, _progress_strategy(ex, args) if progress.enabled else None) as callback:
             return reproduce(ex, p=args.p, strategy=args.strategy, nlp=args.nlp, callback=callback,
-                             inner_check=args.inner_check)
+                             inner_check=args.inner_check, formulation=args.formulation)
     except CpetError as exc:
         if isinstance(exc, (ValueError,)):
             raise UsageError(f"{ex.name}: {exc}") from exc

@@ -111,7 +111,8 @@ def cmd_solve(args) -> int:
     out = console()
     progress = Progress(out, sys.stdout.isatty())
     with progress.task(problem.name, strategy.name) as callback:
-        sol = solve(problem, grid, strategy, args.nlp or "slsqp", callback=callback, inner_check=args.inner_check)
+        sol = solve(problem, grid, strategy, args.nlp or "slsqp", callback=callback, inner_check=args.inner_check,
+                    formulation=args.formulation)
     out.print(printable(sol.summary()), markup=False)
     if sol.status is Status.INTERRUPTED:
         save_interrupted(sol, directory)

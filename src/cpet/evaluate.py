@@ -428,6 +428,24 @@ def _build_aux(P: _Parts, fs: FunctionalSet) -> dict:
     return {"traj": traj, "back": back, "yN_grad": yN_grad}
 
 
+def _interval_columns(lay, z, T_fixed):
+    """(S, σ_k columns, σ_{k+1} columns, θ_k row, params, e) of the p intervals from z (MX): the
+    arguments of the interval function mapped over the intervals."""
+    pb, grid, sl = lay.problem, lay.grid, lay.slices
+    p = grid.p
+    S = ca.reshape(z[sl["sigma"]], pb.r, lay.n_nodes)
+    offset = grid.family.right_index(0)
+    if grid.time_scaling:
+        TH = ca.reshape(z[sl["theta"]], 1, p)
+    elif pb.free_T:
+        TH = ca.repmat(z[sl["T"]], 1, p)
+    elif lay.fixed_theta is not None:
+        TH = T_fixed * ca.DM(lay.fixed_theta).T
+    else:
+        TH = ca.repmat(T_fixed, 1, p)
+    return S, S[:, :p], S[:, offset:offset + p], TH, z[sl["params"]], z[sl["extra"]]
+
+
 def _mapped_functions(fs: FunctionalSet) -> dict[str, ca.Function]:
     """F and (F, dF/dz) as MX graphs over one interval function mapped p times (for C code)."""
     lay, pb = fs.layout, fs.layout.problem
@@ -441,19 +459,7 @@ def _mapped_functions(fs: FunctionalSet) -> dict[str, ca.Function]:
     data = ca.MX.sym("data", fs.n_data)
     w = ca.MX.sym("w", fs.n_w)
     x0, T_fixed, targets = data[:n], data[n], data[n + 1:]
-    sl = lay.slices
-    S = ca.reshape(z[sl["sigma"]], r, lay.n_nodes)
-    offset = grid.family.right_index(0)
-    Sk, Sk1 = S[:, :p], S[:, offset:offset + p]
-    if grid.time_scaling:
-        TH = ca.reshape(z[sl["theta"]], 1, p)
-    elif pb.free_T:
-        TH = ca.repmat(z[sl["T"]], 1, p)
-    elif lay.fixed_theta is not None:
-        TH = T_fixed * ca.DM(lay.fixed_theta).T
-    else:
-        TH = ca.repmat(T_fixed, 1, p)
-    params, e = z[sl["params"]], z[sl["extra"]]
+    S, Sk, Sk1, TH, params, e = _interval_columns(lay, z, T_fixed)
     y0 = ca.vertcat(x0, 0, ca.MX.zeros(nq))
     swept = interval.mapaccum("sweep", p)(y0, Sk, Sk1, TH, params, w, e)
     Y = ca.horzcat(y0, swept if pw_f is None else swept[0])

@@ -34,8 +34,8 @@ import casadi as ca
 import numpy as np
 
 from .errors import OptionsError
-from .evaluate import _at_waypoints, _interval_function, _output_function, _pointwise_function, _point_function
-from .evaluate import _step_function
+from .evaluate import _at_waypoints, _interval_columns, _interval_function, _output_function, _point_function
+from .evaluate import _pointwise_function, _step_function
 from .integrate import tableau
 from .nlp.base import NLP, NLPBackend, NLPResult
 
@@ -83,23 +83,6 @@ def _lifted_functions(fs) -> tuple[ca.Function, ca.Function, float]:
     fun = ca.Function("F_ms", [zeta, data, w], [F])
     fun_jac = ca.Function("FJ_ms", [zeta, data, w], [F, ca.jacobian(F, zeta)])
     return fun, fun_jac, time.perf_counter() - start
-
-
-def _interval_columns(lay, z, T_fixed):
-    """(S, σ_k columns, σ_{k+1} columns, θ_k row, params, e) of the p intervals from z (MX)."""
-    pb, grid, sl = lay.problem, lay.grid, lay.slices
-    p = grid.p
-    S = ca.reshape(z[sl["sigma"]], pb.r, lay.n_nodes)
-    offset = grid.family.right_index(0)
-    if grid.time_scaling:
-        TH = ca.reshape(z[sl["theta"]], 1, p)
-    elif pb.free_T:
-        TH = ca.repmat(z[sl["T"]], 1, p)
-    elif lay.fixed_theta is not None:
-        TH = T_fixed * ca.DM(lay.fixed_theta).T
-    else:
-        TH = ca.repmat(T_fixed, 1, p)
-    return S, S[:, :p], S[:, offset:offset + p], TH, z[sl["params"]], z[sl["extra"]]
 
 
 class ShootingEvaluator:

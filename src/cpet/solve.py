@@ -164,6 +164,11 @@ def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp=
         screen finds the dense grid's maxima (it runs on verify()'s own re-simulation; it did on every
         example of ``benchmarks/inner_check.py``); a maximum it misses can only lower a rejected
         step's recorded violation, never accept a step.
+    formulation : how the ODE enters each NLP (``cpet.shooting``).  "single-shooting": one sweep from
+        x0; "multiple-shooting": the interval-boundary states are decisions too, with continuity rows
+        (block-sparse derivatives); "auto" (default): multiple shooting for the direct and pointwise
+        strategies on IPOPT when ``grid`` has equal intervals, single shooting otherwise
+        (``cpet.shooting.formulated``).  The Solution and its certificate are the same either way.
     """
     from .starts import solve_starts, starts_from
 

@@ -3,8 +3,9 @@
 * p = 20 … 640 on teo-free (2 states; 4 RK4 steps per interval, so the grid
   length N = 4p grows with p): build seconds, one forward sweep, one
   value-and-gradient call (per call and per RK step), and one solve on
-  each NLP path: IPOPT with the exact Hessian (the default IPOPT path), IPOPT
-  with its limited-memory Hessian, and SLSQP up to ``--slsqp-max-p`` (its
+  each NLP path: IPOPT with the exact Hessian, IPOPT with its limited-memory
+  Hessian, IPOPT with the exact Hessian on the multiple-shooting lift
+  (``cpet.shooting``: block-sparse), and SLSQP up to ``--slsqp-max-p`` (its
   dense QP grows like p³).
 * n = 2 … 64 on a family of random stable nonlinear systems constructed here:
 
@@ -14,7 +15,7 @@
   one random state, so A has about 4n entries), B random n × 2,
   cost ∫ xᵀx + 0.1 uᵀu dt, x(0) random, T = 2, p = 20, 20 RK4 steps per interval,
   |u| ≤ 3.  The −I and the skew part keep it stable; −0.1 x³ makes it nonlinear.
-  Solved by SLSQP and by IPOPT with the exact Hessian.
+  Solved by SLSQP and by IPOPT with the exact Hessian, single and multiple shooting.
 
 The growth exponents k of seconds ≈ c·pᵏ (and c·nᵏ) are least-squares fits in
 log–log over the rows (``growth``).
@@ -72,8 +73,12 @@ def random_system(n: int, seed: int = 0) -> Problem:
     )
 
 
-SOLVERS = {"ipopt": IPOPT(hessian="exact"), "ipopt_lm": IPOPT(hessian="limited-memory"), "slsqp": "slsqp"}
-"""The NLP paths timed: IPOPT exact Hessian, IPOPT limited-memory, SLSQP."""
+SOLVERS = {"ipopt": IPOPT(hessian="exact"), "ipopt_lm": IPOPT(hessian="limited-memory"), "slsqp": "slsqp",
+           "ipopt_ms": IPOPT(hessian="exact")}
+"""The NLP paths timed: IPOPT exact Hessian, IPOPT limited-memory, SLSQP (single shooting), and IPOPT
+exact Hessian on the multiple-shooting lift (``ipopt_ms``)."""
+FORMULATION = {"ipopt_ms": "multiple-shooting"}
+"""The formulation of each path (single shooting where not named)."""
 
 
 def growth(rows: list[dict], x_key: str, y_of) -> float | None:
@@ -93,11 +98,13 @@ def _evaluator(problem, grid):
     cev.clear_cache()
     t0 = time.perf_counter()
     ev = Evaluator(fs)
-    build = time.perf_counter() - t0
     z = layout.initial_guess(0.3)
     z = z + 0.01 * np.random.default_rng(0).uniform(-1, 1, z.size)
     lb, ub = layout.bounds()
-    return ev, np.clip(z, lb, ub), np.zeros(fs.n_w), build, layout
+    z, w = np.clip(z, lb, ub), np.zeros(fs.n_w)
+    ev.values_and_jacobian(z, w)   # the build includes the sweep's Jacobian (built on the first request)
+    build = time.perf_counter() - t0
+    return ev, z, w, build, layout
 
 
 def _row(problem, grid, solvers, repeats) -> dict:
@@ -113,7 +120,7 @@ def _row(problem, grid, solvers, repeats) -> dict:
     for name in solvers:
         cev.clear_cache()
         t0 = time.perf_counter()
-        sol = solve(problem, grid, None, SOLVERS[name], guess=0.3)
+        sol = solve(problem, grid, None, SOLVERS[name], guess=0.3, formulation=FORMULATION.get(name, "single-shooting"))
         row[f"solve_{name}"] = {
             "seconds": time.perf_counter() - t0, "build": sol.timing.build, "nlp_solve": sol.timing.solve,
             "nit": int(sol.nit), "cost": float(sol.cost), "max_violation": float(sol.max_violation), "success": bool(sol.success),
@@ -138,17 +145,18 @@ def main(argv=None) -> None:
     pb = examples.get("teo-free").problem()
     by_p, by_n = [], []
     for p in args.p:
-        solvers = ["ipopt", "ipopt_lm"] + (["slsqp"] if p <= args.slsqp_max_p else [])
+        solvers = ["ipopt", "ipopt_lm", "ipopt_ms"] + (["slsqp"] if p <= args.slsqp_max_p else [])
         row = _row(pb, ControlGrid(p=p, steps=4, time_scaling=False), solvers, args.repeats)
         by_p.append(row)
         _print(row)
     for n in args.n:
-        row = _row(random_system(n), ControlGrid(p=20, steps=20, time_scaling=False), ["ipopt", "slsqp"], args.repeats)
+        row = _row(random_system(n), ControlGrid(p=20, steps=20, time_scaling=False), ["ipopt", "ipopt_ms", "slsqp"], args.repeats)
         by_n.append(row)
         _print(row)
     doc = {"benchmark": "scaling", "machine": machine_info(), "by_p": by_p, "by_states": by_n,
            "growth": {axis: {col: growth(rows, x, lambda r, c=col: (r.get(c) or {}).get("seconds") if c.startswith("solve_") else r.get(c))
-                             for col in ("build_seconds", "gradient_seconds", "solve_ipopt", "solve_ipopt_lm", "solve_slsqp")}
+                             for col in ("build_seconds", "gradient_seconds", "solve_ipopt", "solve_ipopt_lm", "solve_ipopt_ms",
+                                         "solve_slsqp")}
                       for axis, rows, x in (("p", by_p, "p"), ("states", by_n, "states"))}}
     print(json.dumps(doc["growth"], indent=1))
     if args.json:

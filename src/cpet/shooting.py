@@ -37,7 +37,7 @@ from .errors import OptionsError
 from .evaluate import _at_waypoints, _interval_columns, _interval_function, _output_function, _point_function
 from .evaluate import _pointwise_function, _step_function
 from .integrate import tableau
-from .nlp.base import NLP, NLPBackend, NLPResult
+from .nlp.base import NLP, NLPBackend, NLPResult, fixed_result
 
 __all__ = ["MultipleShooting", "ShootingEvaluator", "FORMULATIONS", "formulated"]
 
@@ -203,7 +203,11 @@ class MultipleShooting(NLPBackend):
         return {"formulation": "multiple-shooting", **self.inner.settings()}
 
     def solve(self, nlp: NLP, callback=None) -> NLPResult:
-        """Lift ``nlp``, solve it with ``inner``, return the control part."""
+        """Lift ``nlp``, solve it with ``inner``, return the control part (an NLP with every decision
+        fixed by its bounds is evaluated at its one point, as every backend does)."""
+        fixed = fixed_result(nlp)
+        if fixed is not None:
+            return fixed
         base = nlp.evaluator
         ev = ShootingEvaluator(base)
         zeta0 = ev.lift(np.clip(nlp.z0, nlp.lbz, nlp.ubz), nlp.w, nlp.data)

@@ -233,6 +233,18 @@ def test_solve_with_the_pointwise_strategy(tmp_path):
     assert sol.cost == pytest.approx(4.022502547739485, rel=2e-5)
 
 
+def test_solve_with_multiple_shooting(tmp_path):
+    """``--nlp ipopt --formulation multiple-shooting``: the same Bryson–Denham grid, the same collocation optimum
+    4.0225025 (benchmarks/results/zoo_reference.json; 2e-5 relative), and the Solution names the formulation."""
+    (tmp_path / "bd.py").write_text(textwrap.dedent(POINTWISE_FILE))
+    proc = cpet("solve", "bd.py", "--strategy", "pointwise", "--nlp", "ipopt", "--formulation", "multiple-shooting",
+                "--out", tmp_path / "out", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    sol = Solution.load(tmp_path / "out" / "solution.json")
+    assert sol.nlp == "ipopt, multiple shooting" and sol.success and sol.max_violation <= 1e-6
+    assert sol.cost == pytest.approx(4.022502547739485, rel=2e-5)
+
+
 def test_solve_failed_exits_1(user_file, tmp_path):
     proc = cpet("solve", f"{user_file}:unreachable", "--p", 4, cwd=tmp_path)
     assert proc.returncode == 1, proc.stdout + proc.stderr

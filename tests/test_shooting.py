@@ -120,17 +120,38 @@ def test_waypoints_are_read_at_the_lifted_boundary_states():
     assert multiple.evaluate(1.0)["x"][0, 0] == pytest.approx(0.3, abs=1e-6)
 
 
-def test_auto_lifts_direct_and_pointwise_on_ipopt_with_equal_intervals_only():
+def test_auto_lifts_every_nlp_of_direct_and_pointwise_on_ipopt_with_equal_intervals_and_others_on_need():
     equal, scaled = ControlGrid(p=4, time_scaling=False), ControlGrid(p=4)
-    assert isinstance(formulated(IPOPT(), "auto", Pointwise(), equal), MultipleShooting)
-    assert isinstance(formulated(IPOPT(), "auto", Direct(), equal), MultipleShooting)
-    assert isinstance(formulated(IPOPT(), "auto", ExactPenalty(), equal), IPOPT)
-    assert isinstance(formulated(IPOPT(), "auto", Pointwise(), scaled), IPOPT)
-    assert isinstance(formulated(SLSQP(), "auto", Pointwise(), equal), SLSQP)
+    for strategy in (Pointwise(), Direct()):
+        assert formulated(IPOPT(), "auto", strategy, equal).when == "always"
+    for backend_, strategy, grid in ((IPOPT(), ExactPenalty(), equal), (IPOPT(), Pointwise(), scaled),
+                                     (SLSQP(), Pointwise(), equal)):
+        chosen = formulated(backend_, "auto", strategy, grid)
+        assert chosen.when == "non-finite" and chosen.inner is backend_ and chosen.name == backend_.name
     assert isinstance(formulated(SLSQP(), "multiple-shooting"), MultipleShooting)
     assert isinstance(formulated(IPOPT(), "single-shooting"), IPOPT)
     wrapped = MultipleShooting(IPOPT(tol=1e-7))
     assert formulated(wrapped, "auto") is wrapped and wrapped.settings()["tol"] == 1e-7
+
+
+def test_auto_lifts_an_nlp_that_single_shooting_cannot_start():
+    """The Goddard rocket from the default guess: the single-shooting sweep runs away (NaN), so single shooting
+    stops at its start; "auto" lifts that NLP and SLSQP reaches the COPS 3.0 optimum h(T) = 1.01283
+    (zoo.get("goddard").published; 1e-4 relative: 20 piecewise-constant intervals, the published value's
+    6 digits)."""
+    entry = zoo.get("goddard")
+    grid = ControlGrid(p=entry.P, time_scaling=False)
+    single = solve(entry.problem(), grid, formulation="single-shooting", starts="single")
+    assert single.status is Status.NUMERICAL
+    sol = solve(entry.problem(), grid, starts="single")
+    assert sol.status is Status.SUCCESS and sol.nlp == "slsqp"
+    assert "multiple shooting (the single-shooting functionals are NaN or inf at the start" in sol.message
+    assert sol.cost == pytest.approx(entry.published, rel=1e-4)
+
+
+def test_a_bad_when_names_the_field():
+    with pytest.raises(OptionsError, match=r"MultipleShooting.when: got 'sometimes'"):
+        MultipleShooting(SLSQP(), when="sometimes")
 
 
 @pytest.mark.parametrize("value, match", [("multi", r"formulation: got 'multi'"), (None, r"formulation: got None")])

@@ -37,9 +37,9 @@ from .errors import OptionsError
 from .evaluate import _at_waypoints, _interval_columns, _interval_function, _output_function, _point_function
 from .evaluate import _pointwise_function, _step_function
 from .integrate import tableau
-from .nlp.base import NLP, NLPBackend, NLPResult, fixed_result
+from .nlp.base import NLP, NLPBackend, NLPResult, fixed_result, locate_nonfinite
 
-__all__ = ["MultipleShooting", "ShootingEvaluator", "FORMULATIONS", "formulated"]
+__all__ = ["MultipleShooting", "ShootingEvaluator", "FORMULATIONS", "WHEN", "formulated"]
 
 FORMULATIONS = ("auto", "single-shooting", "multiple-shooting")
 """``solve(formulation=...)``: "auto" (``formulated``'s rule), or either one for every NLP of the solve."""
@@ -170,17 +170,26 @@ def _w(w, n_w: int) -> np.ndarray:
     return w
 
 
+WHEN = ("always", "non-finite")
+"""``MultipleShooting.when``: lift every NLP, or only one on equal intervals whose single-shooting
+functionals are NaN or inf at its start point."""
+
+
 @dataclass(frozen=True, repr=False)
 class MultipleShooting(NLPBackend):
-    """An NLP backend on the multiple-shooting lift of every NLP it solves.
+    """An NLP backend on the multiple-shooting lift of the NLPs it solves.
 
     ``inner`` solves the lifted NLP (IPOPT by default: its exact Hessian is then block-sparse).
-    The result carries the control decisions z, the single-shooting functionals at z, the
-    multipliers of the original rows, and in ``lam_lifted`` those of the continuity rows (a warm
-    start of the next outer step).
+    ``when`` (``WHEN``): "always" lifts every NLP; "non-finite" solves an NLP in single shooting
+    with ``inner`` unless it has equal intervals and its single-shooting functionals are NaN or inf
+    at the start point (the sweep from x0 runs away, and single shooting would stop there with
+    nothing), and lifts that one, its result message saying so.  The result carries the control decisions z, the
+    single-shooting functionals at z, the multipliers of the original rows, and in ``lam_lifted``
+    those of the continuity rows (a warm start of the next outer step).
     """
 
     inner: NLPBackend = field(default=None)
+    when: str = "always"
 
     def __post_init__(self):
         inner = self.inner
@@ -190,24 +199,55 @@ class MultipleShooting(NLPBackend):
             inner = IPOPT()
         if isinstance(inner, MultipleShooting) or not isinstance(inner, NLPBackend):
             raise OptionsError(f"MultipleShooting.inner: got {inner!r}; give an NLP backend such as IPOPT() or SLSQP().")
+        if not isinstance(self.when, str) or self.when not in WHEN:
+            raise OptionsError(f"MultipleShooting.when: got {self.when!r}; use one of {WHEN}.")
         object.__setattr__(self, "inner", inner)
 
     @property
     def name(self) -> str:
-        return f"{self.inner.name}, multiple shooting"
+        """The inner backend's name, with ", multiple shooting" when every NLP is lifted (with
+        "non-finite" the message of a lifted NLP's result says so)."""
+        return f"{self.inner.name}, multiple shooting" if self.when == "always" else self.inner.name
 
     def check_size(self, n: int, m: int) -> None:
         self.inner.check_size(n, m)
 
     def settings(self) -> dict:
-        return {"formulation": "multiple-shooting", **self.inner.settings()}
+        formulation = "multiple-shooting" if self.when == "always" else "multiple shooting where single shooting is non-finite"
+        return {"formulation": formulation, **self.inner.settings()}
 
     def solve(self, nlp: NLP, callback=None) -> NLPResult:
-        """Lift ``nlp``, solve it with ``inner``, return the control part (an NLP with every decision
-        fixed by its bounds is evaluated at its one point, as every backend does)."""
+        """Lift ``nlp`` (``when``), solve it with ``inner``, return the control part (an NLP with every
+        decision fixed by its bounds is evaluated at its one point, as every backend does)."""
         fixed = fixed_result(nlp)
         if fixed is not None:
             return fixed
+        if self.when == "non-finite":
+            reason = self._runaway(nlp)
+            if reason is None:
+                return self.inner.solve(nlp, callback)
+            res = self._lifted_solve(nlp, callback)
+            return replace(res, message=f"multiple shooting ({reason}): {res.message}")
+        return self._lifted_solve(nlp, callback)
+
+    def _runaway(self, nlp: NLP) -> str | None:
+        """Why single shooting cannot start ``nlp`` (its functionals NaN or inf at z0), when it is lifted
+        instead: on equal intervals, within the inner backend's size limit; else None.  A time-scaled
+        NLP is not lifted: the Goddard rocket's, lifted, took SLSQP 24 s to its iteration limit, where the
+        start pipeline's guess starts find the optimum in under a second."""
+        grid = nlp.evaluator.layout.grid
+        z0 = np.clip(nlp.z0, nlp.lbz, nlp.ubz)
+        if grid.time_scaling or np.all(np.isfinite(nlp.values(z0))):
+            return None
+        n_lift = nlp.evaluator.problem.n * (grid.p - 1)
+        try:
+            self.inner.check_size(z0.size + n_lift, nlp.lbg.size + n_lift)
+        except OptionsError:
+            return None
+        return f"the single-shooting functionals are NaN or inf at the start: {locate_nonfinite(nlp, z0)}"
+
+    def _lifted_solve(self, nlp: NLP, callback) -> NLPResult:
+        """The lifted NLP solved by ``inner``, restricted to z."""
         base = nlp.evaluator
         ev = ShootingEvaluator(base)
         zeta0 = ev.lift(np.clip(nlp.z0, nlp.lbz, nlp.ubz), nlp.w, nlp.data)
@@ -232,19 +272,24 @@ class MultipleShooting(NLPBackend):
 def formulated(backend_: NLPBackend, formulation: str, strategy=None, grid=None) -> NLPBackend:
     """The backend that solves each NLP of ``strategy`` on ``grid`` in ``formulation`` (``FORMULATIONS``).
 
-    "auto" lifts the NLPs of IPOPT when the strategy keeps the problem's constraints as NLP rows
-    (``Direct``, ``Pointwise``) on equal intervals, and single-shoots everything else.  Measured
-    with ``benchmarks/shooting.py`` (zoo problems at p = 20, ``benchmarks/results/shooting.json``):
-    pointwise on IPOPT runs 1.5-3.5x faster lifted, to the same verified costs; the exact penalty's
-    constraint integrals are ~1e-10 near its optimum, below the continuity residuals IPOPT
-    tolerates, and lifted it runs slower or ends NUMERICAL (rayleigh time-scaled); with time
-    scaling the lifted NLP found worse local minima (the cart, 1.628 against 1.572).  SLSQP is
-    never lifted: its quasi-Newton QP subproblems are dense in the decisions, and the lifted NLP
-    has n·(p−1) more of them and as many equality rows (teo 34.7 s against 1.9 s).
+    "auto" lifts every NLP of IPOPT when the strategy keeps the problem's constraints as NLP rows
+    (``Direct``, ``Pointwise``) on equal intervals (``_lifts``), and otherwise lifts only an NLP on
+    equal intervals whose single-shooting functionals are NaN or inf at its start
+    (``MultipleShooting(when="non-finite")``:
+    a sweep from x0 that runs away, where single shooting stops with nothing; the Goddard rocket from
+    the default guess).  Measured with ``benchmarks/shooting.py`` (zoo problems at their P and three
+    thesis examples at p = 20, ``benchmarks/results/shooting.json``): pointwise on IPOPT with equal
+    intervals runs faster lifted, to the same verified costs; the exact penalty's constraint
+    integrals are ~1e-10 near its optimum, below the continuity residuals IPOPT tolerates on the way,
+    and lifted it runs slower (rayleigh, crane, orbit raising); with time scaling the lifted NLP
+    reached worse local minima as often as better ones.  SLSQP is not lifted by the rule: its
+    quasi-Newton QP subproblems are dense in the decisions, and the lifted NLP has n·(p−1) more of
+    them and as many equality rows.
     """
     if not isinstance(formulation, str) or formulation not in FORMULATIONS:
         raise OptionsError(f"formulation: got {formulation!r}; use one of {FORMULATIONS} ('auto': multiple shooting "
-                           "for direct and pointwise solves on IPOPT with equal intervals, single shooting otherwise).")
+                           "for direct and pointwise solves on IPOPT with equal intervals and for an NLP that single "
+                           "shooting cannot start, single shooting otherwise).")
     if isinstance(backend_, MultipleShooting):
         if formulation == "single-shooting":
             raise OptionsError("formulation: 'single-shooting' with a MultipleShooting backend; give the inner backend "
@@ -252,6 +297,8 @@ def formulated(backend_: NLPBackend, formulation: str, strategy=None, grid=None)
         return backend_
     if formulation == "multiple-shooting" or (formulation == "auto" and _lifts(backend_, strategy, grid)):
         return MultipleShooting(backend_)
+    if formulation == "auto":
+        return MultipleShooting(backend_, when="non-finite")
     return backend_
 
 

@@ -203,7 +203,7 @@ def _polish_backend(backend_):
     from .shooting import MultipleShooting
 
     if isinstance(backend_, MultipleShooting):
-        return MultipleShooting(_polish_backend(backend_.inner))
+        return replace(backend_, inner=_polish_backend(backend_.inner))
     if isinstance(backend_, IPOPT):
         return replace(backend_, hessian="exact", maxiter=max(backend_.maxiter, POLISH_MAXITER))
     return IPOPT(maxiter=POLISH_MAXITER)

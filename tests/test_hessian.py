@@ -23,6 +23,7 @@ def inlined_hessian(ev):
 
 @pytest.mark.parametrize("name, time_scaling, strategy, family", [
     ("hull-parameter", True, None, "constant"),          # a parameter in z
+    ("hull-parameter", False, None, "constant"),         # no control at all (r = 0): the parameter alone in z
     ("brachistochrone", False, None, "constant"),        # free T as one z entry, θ_k = T
     ("bryson-denham", True, None, "constant"),           # exact penalty: ε in z, δ in w
     ("goddard", True, None, "constant"),                 # free T with time scaling, three states

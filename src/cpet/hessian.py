@@ -94,7 +94,8 @@ def _interval_inputs(fs: FunctionalSet) -> tuple[ca.Function, np.ndarray] | None
     z, data = ca.SX.sym("z", lay.n), ca.SX.sym("data", fs.n_data)
     sigma, theta, params = lay.split(z, data[n])
     e = z[lay.slices["extra"]]
-    cols = [ca.vertcat(sigma[k], sigma[fam.right_index(k)], theta[k], params, e) for k in range(p)]
+    # vec: without controls (r = 0) sigma[k] is 1 × 0, which vertcat would not stack as a column
+    cols = [ca.vertcat(ca.vec(sigma[k]), ca.vec(sigma[fam.right_index(k)]), theta[k], params, e) for k in range(p)]
     V = ca.horzcat(*cols)
     J = ca.jacobian(ca.vec(V), z)
     if ca.depends_on(J, ca.vertcat(z, data)):       # θ_k nonlinear in z or data-dependent slopes

@@ -120,12 +120,11 @@ def test_waypoints_are_read_at_the_lifted_boundary_states():
     assert multiple.evaluate(1.0)["x"][0, 0] == pytest.approx(0.3, abs=1e-6)
 
 
-def test_auto_lifts_every_nlp_of_direct_and_pointwise_on_ipopt_with_equal_intervals_and_others_on_need():
+def test_auto_lifts_every_nlp_of_pointwise_on_ipopt_with_equal_intervals_and_others_on_need():
     equal, scaled = ControlGrid(p=4, time_scaling=False), ControlGrid(p=4)
-    for strategy in (Pointwise(), Direct()):
-        assert formulated(IPOPT(), "auto", strategy, equal).when == "always"
-    for backend_, strategy, grid in ((IPOPT(), ExactPenalty(), equal), (IPOPT(), Pointwise(), scaled),
-                                     (SLSQP(), Pointwise(), equal)):
+    assert formulated(IPOPT(), "auto", Pointwise(), equal).when == "always"
+    for backend_, strategy, grid in ((IPOPT(), ExactPenalty(), equal), (IPOPT(), Direct(), equal),
+                                     (IPOPT(), Pointwise(), scaled), (SLSQP(), Pointwise(), equal)):
         chosen = formulated(backend_, "auto", strategy, grid)
         assert chosen.when == "non-finite" and chosen.inner is backend_ and chosen.name == backend_.name
     assert isinstance(formulated(SLSQP(), "multiple-shooting"), MultipleShooting)

@@ -272,19 +272,22 @@ class MultipleShooting(NLPBackend):
 def formulated(backend_: NLPBackend, formulation: str, strategy=None, grid=None) -> NLPBackend:
     """The backend that solves each NLP of ``strategy`` on ``grid`` in ``formulation`` (``FORMULATIONS``).
 
-    "auto" lifts every NLP of IPOPT when the strategy keeps the problem's constraints as NLP rows
-    (``Direct``, ``Pointwise``) on equal intervals (``_lifts``), and otherwise lifts only an NLP on
-    equal intervals whose single-shooting functionals are NaN or inf at its start
-    (``MultipleShooting(when="non-finite")``:
-    a sweep from x0 that runs away, where single shooting stops with nothing; the Goddard rocket from
-    the default guess).  Measured with ``benchmarks/shooting.py`` (zoo problems at their P and three
-    thesis examples at p = 20, ``benchmarks/results/shooting.json``): pointwise on IPOPT with equal
-    intervals runs faster lifted, to the same verified costs; the exact penalty's constraint
-    integrals are ~1e-10 near its optimum, below the continuity residuals IPOPT tolerates on the way,
-    and lifted it runs slower (rayleigh, crane, orbit raising); with time scaling the lifted NLP
-    reached worse local minima as often as better ones.  SLSQP is not lifted by the rule: its
-    quasi-Newton QP subproblems are dense in the decisions, and the lifted NLP has n·(p−1) more of
-    them and as many equality rows.
+    "auto" lifts every NLP of the pointwise strategy on IPOPT with equal intervals (``_lifts``), and
+    otherwise only an NLP on equal intervals whose single-shooting functionals are NaN or inf at its
+    start (``MultipleShooting(when="non-finite")``: a sweep from x0 that runs away, where single
+    shooting stops with nothing; the Goddard rocket from the default guess).
+
+    The rule is what ``benchmarks/shooting.py`` measured (``docs/performance.md``, three thesis
+    examples at p = 20 and every zoo problem at its P, each solve cold in its own process): lifted,
+    the pointwise strategy on IPOPT with equal intervals ran faster on each of the 8 problems where
+    both formulations succeed, to the same costs (median 0.69 of the single-shooting seconds, at most
+    0.90), where its many stage-point rows make single shooting's Jacobian dense.  Elsewhere lifting
+    did not pay as a rule: the direct strategy (median 0.86, but 4.3× slower on the hanging chain);
+    the exact penalty, whose violation integrals of ~1e-10 near an optimum sit below the continuity
+    residuals IPOPT tolerates on the way (rayleigh 3.9× slower, the crane and orbit raising past the
+    time limit; better only where single shooting stalled, bryson-denham and the tumor problem);
+    time-scaled grids (median 1.3×, worse local minima as often as better ones); and SLSQP, whose
+    quasi-Newton QP is dense in the n·(p−1) added decisions.
     """
     if not isinstance(formulation, str) or formulation not in FORMULATIONS:
         raise OptionsError(f"formulation: got {formulation!r}; use one of {FORMULATIONS} ('auto': multiple shooting "
@@ -303,9 +306,9 @@ def formulated(backend_: NLPBackend, formulation: str, strategy=None, grid=None)
 
 
 def _lifts(backend_: NLPBackend, strategy, grid) -> bool:
-    """Whether "auto" lifts: IPOPT, a strategy whose rows are the constraints themselves, equal intervals."""
+    """Whether "auto" lifts every NLP: the pointwise strategy on IPOPT with equal intervals (``formulated``)."""
     from .nlp.ipopt import IPOPT
-    from .strategies import Direct, Pointwise
+    from .strategies import Pointwise
 
     equal = grid is not None and not grid.time_scaling
-    return isinstance(backend_, IPOPT) and isinstance(strategy, (Direct, Pointwise)) and equal
+    return isinstance(backend_, IPOPT) and isinstance(strategy, Pointwise) and equal

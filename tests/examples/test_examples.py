@@ -59,9 +59,8 @@ def test_solution_record_fields():
     np.testing.assert_allclose(out["x"][:2, 1], [0.0, 0.0], atol=1e-7)
 
 
-@pytest.mark.parametrize("formulation, label", [("auto", "ipopt, multiple shooting"), ("single-shooting", "ipopt")])
+@pytest.mark.parametrize("formulation, label", [("auto", "ipopt"), ("multiple-shooting", "ipopt, multiple shooting")])
 def test_ipopt_backend_gives_the_same_answer(formulation, label):
-    # "auto" lifts a direct solve on IPOPT with equal intervals (cpet.shooting.formulated)
     sol = cpet.solve(lq(), ControlGrid(p=20, time_scaling=False), nlp="ipopt", formulation=formulation)
     assert sol.success and sol.nlp == label
     assert abs(sol.cost / zoh_value(20) - 1) < 1e-8

@@ -55,8 +55,8 @@ def _solver_options(p) -> None:
     p.add_argument("--formulation", choices=("auto", "single-shooting", "multiple-shooting"), default="auto",
                    help="how the ODE enters each NLP: single shooting (one sweep), multiple shooting (the boundary "
                         "states are decisions too, block-sparse derivatives) or auto (the default: multiple "
-                        "shooting for direct and pointwise solves with IPOPT on equal intervals, single shooting "
-                        "otherwise; a continuous-time problem only)")
+                        "shooting for pointwise solves with IPOPT on equal intervals and where the single-shooting "
+                        "sweep from the start is NaN or inf, single shooting otherwise; a continuous-time problem only)")
     p.add_argument("--inner-check", choices=("screened", "full"), default="screened",
                    help="how the outer loop judges its steps: screened (the full verify() only where it decides, "
                         "the default) or full (the full verify() at every step); the same result either way")

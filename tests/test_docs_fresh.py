@@ -10,8 +10,9 @@ The attainability section of docs/maxmin.md is rebuilt by benchmarks/attainabili
 benchmarks/results/attainability.json.
 
 docs/reproduction.md is rebuilt from the records ``cpet study reproduction --stored`` kept in
-benchmarks/results/reproduction.json.  Not checked here: docs/strategies*.md and docs/performance.md (their JSON is not stored in the repository), except
-the sections of docs/strategies.md that compare the exact penalty's two rules and the four strategies.
+benchmarks/results/reproduction.json, docs/performance.md by benchmarks/make_performance_doc.py from
+benchmarks/results.  Not checked here: docs/strategies*.md (their JSON is not stored in the repository),
+except the sections that compare the exact penalty's two rules and the four strategies.
 """
 
 from __future__ import annotations
@@ -74,6 +75,14 @@ def test_maxmin_sections_are_fresh(module, source, folder, table, command, tmp_p
 def test_feedback_page_is_fresh(tmp_path, at_root):
     _run("feedback", ["--markdown-only", "--json", "docs/feedback.json", "--md", str(tmp_path / "feedback.md")])
     _same(tmp_path / "feedback.md", ROOT / "docs" / "feedback.md", "cpet study feedback --markdown-only")
+
+
+def test_performance_page_is_fresh(tmp_path, at_root):
+    spec = importlib.util.spec_from_file_location("make_performance_doc", ROOT / "benchmarks" / "make_performance_doc.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main(["--out", str(tmp_path / "performance.md")])
+    _same(tmp_path / "performance.md", ROOT / "docs" / "performance.md", "python benchmarks/make_performance_doc.py")
 
 
 def test_zoo_page_is_fresh(tmp_path, at_root):

@@ -42,6 +42,7 @@ nav:
       - Time scaling: guide/time-scaling.md
       - The start pipeline: guide/starts.md
       - Strategies for continuous constraints: guide/strategies.md
+      - Single and multiple shooting: guide/shooting.md
       - Reading the result and its certificate: guide/certificate.md
       - Discrete-time problems: guide/discrete.md
       - Maxmin problems: guide/maxmin.md
@@ -57,6 +58,7 @@ nav:
       - cpet.maxmin: api/maxmin.md
       - cpet.nlp: api/nlp.md
       - cpet.plot: api/plot.md
+      - cpet.shooting: api/shooting.md
       - cpet.strategies: api/strategies.md
       - cpet.zoo: api/zoo.md
   - Results:

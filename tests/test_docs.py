@@ -18,7 +18,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 MODULES = ("cpet", "cpet.batch", "cpet.discrete", "cpet.families", "cpet.feedback", "cpet.maxmin", "cpet.nlp",
-           "cpet.plot", "cpet.strategies", "cpet.zoo")
+           "cpet.plot", "cpet.shooting", "cpet.strategies", "cpet.zoo")
 
 pytest.importorskip("mkdocs")
 pytest.importorskip("mkdocstrings_handlers.python")
@@ -58,7 +58,7 @@ def test_every_public_name_is_in_the_api_reference(site, name):
 
 
 def test_guide_and_results_pages_are_built(site):
-    for page in ("guide/problem", "guide/time-scaling", "guide/starts", "guide/strategies", "guide/certificate",
+    for page in ("guide/problem", "guide/time-scaling", "guide/starts", "guide/strategies", "guide/shooting", "guide/certificate",
                  "guide/discrete", "guide/maxmin", "guide/pid", "guide/sweeps", "guide/feedback",
                  "reproduction", "zoo", "strategies", "performance", "studies", "maxmin", "feedback"):
         assert (site / page / "index.html").exists(), page

@@ -143,6 +143,20 @@ def test_interrupted_sweep_resumes_only_missing_points(tmp_path, client):
         sweep("lq", grid, out=tmp_path, solve_kwargs={"grid": ControlGrid(p=7, time_scaling=False)}, client=client)
 
 
+def test_the_formulation_reaches_every_point(tmp_path, client):
+    """solve_kwargs' formulation is solve()'s: each point's Solution names it; the cost is the lq example's
+    zero-order-hold optimum at p = 6 and T = 1 whichever way the ODE enters the NLP (1e-8 relative, as in
+    tests/examples)."""
+    from cpet.examples.lq import zoh_value
+
+    res = sweep("lq", {"T": [1.0]}, out=tmp_path, client=client,
+                solve_kwargs={**LQ_FAST, "nlp": "ipopt", "formulation": "multiple-shooting"})
+    (row,) = res.rows
+    sol = Solution.load(tmp_path / row["file"])
+    assert row["status"] == "SUCCESS" and sol.nlp == "ipopt, multiple shooting"
+    assert sol.cost == pytest.approx(zoh_value(6, T=1.0), rel=1e-8)
+
+
 def test_failures_are_recorded_with_their_error(tmp_path, client):
     pts = [{"T_max": 10.0, "target": [0.0, 0.0]},   # solves
            {"T_max": 5.0, "target": [0.0, 8.0]},    # out of reach: the solve fails
@@ -222,7 +236,8 @@ def test_sigint_writes_the_summary_and_resume_finishes(tmp_path):
     ({"tol": -1.0}, r"solve_kwargs\['tol'\]: got -1.0; give a positive feasibility tolerance"),
     ({"verify_points": 0}, r"solve_kwargs\['verify_points'\]: got 0; give an integer ≥ 1"),
     ({"grid": {"p": 3}}, r"solve_kwargs\['grid'\]: expected a ControlGrid, got dict"),
-], ids=["strategy", "nlp", "tol", "verify-points", "grid"])
+    ({"formulation": "lifted"}, r"solve_kwargs\['formulation'\]: got 'lifted'; use one of \['auto', "),
+], ids=["strategy", "nlp", "tol", "verify-points", "grid", "formulation"])
 def test_sweep_solve_kwargs(tmp_path, solve_kwargs, match):
     with pytest.raises(OptionsError, match=match):
         sweep("lq", {"T": [1.0]}, out=tmp_path, solve_kwargs=solve_kwargs)

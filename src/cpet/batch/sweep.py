@@ -47,7 +47,7 @@ __all__ = ["sweep", "SweepResult", "SOLVE_KEYS"]
 
 log = logging.getLogger(__name__)
 
-SOLVE_KEYS = ("grid", "strategy", "nlp", "guess", "tol", "verify_points")
+SOLVE_KEYS = ("grid", "strategy", "nlp", "guess", "tol", "verify_points", "formulation")
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ def sweep(factory, grid, *, out, solve_kwargs: dict | None = None, check=None, c
         Directory of the study: ``points/`` (one file per point), ``summary.csv``, ``summary.json``.
     solve_kwargs : dict, optional
         Passed to ``solve`` for every point: any of ``grid`` (a ControlGrid), ``strategy``, ``nlp``,
-        ``guess``, ``tol``, ``verify_points``.
+        ``guess``, ``tol``, ``verify_points``, ``formulation``.
     check : Solution or path, optional
         Instead of solving, verify this solution's decision values (e.g. tuned PID gains) at every
         point: a robustness study.  Only ``tol`` and ``verify_points`` apply then.
@@ -182,12 +182,15 @@ def _settings(factory, solve_kwargs, check) -> tuple[type, dict]:
 def _check_values(kw: dict) -> None:
     """Names and numbers of solve_kwargs checked before any cluster starts (as ``solve`` checks them)."""
     from ..nlp import BACKENDS
+    from ..shooting import FORMULATIONS
     from ..strategies import STRATEGIES
 
     if isinstance(kw.get("strategy"), str) and kw["strategy"].lower() not in STRATEGIES:
         raise OptionsError(f"solve_kwargs['strategy']: unknown strategy {kw['strategy']!r}; use one of {sorted(STRATEGIES)}.")
     if isinstance(kw.get("nlp"), str) and kw["nlp"].lower() not in BACKENDS:
         raise OptionsError(f"solve_kwargs['nlp']: unknown backend {kw['nlp']!r}; use one of {sorted(BACKENDS)}.")
+    if "formulation" in kw and kw["formulation"] not in FORMULATIONS:
+        raise OptionsError(f"solve_kwargs['formulation']: got {kw['formulation']!r}; use one of {list(FORMULATIONS)}.")
     tol = kw.get("tol", 1e-6)
     if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)) or not (math.isfinite(tol) and tol > 0):
         raise OptionsError(f"solve_kwargs['tol']: got {tol!r}; give a positive feasibility tolerance such as 1e-6.")

@@ -30,10 +30,10 @@ def inlined_hessian(ev):
     ("bryson-denham", True, "pointwise", "linear"),      # pointwise rows at every stage point and at T
     ("bryson-denham", False, "pointwise", "constant"),
 ])
-def test_matches_the_inlined_hessian(name, time_scaling, strategy, family):
+def test_matches_the_inlined_hessian(name, time_scaling, strategy, family, p=5):
     pb = zoo.get(name).problem()
     strategy = strategy_from(strategy, pb)
-    grid = ControlGrid(p=5, time_scaling=time_scaling, family=family, steps=3)
+    grid = ControlGrid(p=p, time_scaling=time_scaling, family=family, steps=3)
     fs = strategy.functionals(grid.layout(pb, n_extra=strategy.n_extra))
     ev = Evaluator(fs)
     rng = np.random.default_rng(1)
@@ -42,6 +42,11 @@ def test_matches_the_inlined_hessian(name, time_scaling, strategy, family):
     got = np.asarray(lagrangian_hessian(fs)(z, ev.data, w, 0.7, lam))
     ref = np.asarray(inlined_hessian(ev)(z, ev.data, w, 0.7, lam))
     assert np.allclose(got, ref, rtol=1e-9, atol=1e-11 * np.abs(ref).max())   # the same derivative, round-off apart
+
+
+def test_one_interval_matches_the_inlined_hessian():
+    """p = 1 on equal intervals with one control: z is 1 × 1, its empty slices 1 × 0."""
+    test_matches_the_inlined_hessian("bryson-denham", False, "pointwise", "constant", p=1)
 
 
 def test_waypoint_layouts_have_no_interval_hessian():

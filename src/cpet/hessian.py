@@ -94,8 +94,9 @@ def _interval_inputs(fs: FunctionalSet) -> tuple[ca.Function, np.ndarray] | None
     z, data = ca.SX.sym("z", lay.n), ca.SX.sym("data", fs.n_data)
     sigma, theta, params = lay.split(z, data[n])
     e = z[lay.slices["extra"]]
-    # vec: without controls (r = 0) sigma[k] is 1 × 0, which vertcat would not stack as a column
-    cols = [ca.vertcat(ca.vec(sigma[k]), ca.vec(sigma[fam.right_index(k)]), theta[k], params, e) for k in range(p)]
+    # vec: an empty slice of a 1 × 1 z is 1 × 0 (no control, or p = 1 without parameters), which vertcat
+    # stacks as a structural zero row instead of nothing
+    cols = [ca.vertcat(*(ca.vec(x) for x in (sigma[k], sigma[fam.right_index(k)], theta[k], params, e))) for k in range(p)]
     V = ca.horzcat(*cols)
     J = ca.jacobian(ca.vec(V), z)
     if ca.depends_on(J, ca.vertcat(z, data)):       # θ_k nonlinear in z or data-dependent slopes

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import time
 
+from .errors import OptionsError
+
 __all__ = ["reproduce", "record_from"]
 
 
@@ -28,6 +30,9 @@ def reproduce(example, p: int | None = None, strategy=None, nlp=None, callback=N
     from .solve import solve
     from .solution import Status
 
+    if formulation != "auto" and (example.maxmin is not None or example.p_keyword is not None):
+        raise OptionsError(f"formulation: example {example.name!r} is solved by its own pipeline (maxmin or discrete "
+                           f"time), which has no formulation option; leave it at 'auto', got {formulation!r}.")
     if example.p_keyword is not None and p is not None:
         kw.setdefault(example.p_keyword, int(p))
     options = {**example.options, **kw}

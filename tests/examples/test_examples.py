@@ -66,6 +66,12 @@ def test_ipopt_backend_gives_the_same_answer(formulation, label):
     assert abs(sol.cost / zoh_value(20) - 1) < 1e-8
 
 
+def test_a_formulation_for_an_example_with_its_own_pipeline_is_refused():
+    for name in ("logistics", "robot-one-obstacle"):   # discrete time; maxmin
+        with pytest.raises(OptionsError, match=rf"formulation: example '{name}' is solved by its own pipeline"):
+            reproduce(get(name), formulation="multiple-shooting")
+
+
 def test_throw_raises_with_the_solution():
     with pytest.raises(cpet.SolveError) as info:
         cpet.solve(robot_min_time(), ControlGrid(p=2), nlp=cpet.nlp.SLSQP(maxiter=1), guess=1.0, throw=True)

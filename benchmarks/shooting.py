@@ -10,6 +10,8 @@ of solve() (subprocess start excluded), NLP iterations and outer steps.
 
     python benchmarks/shooting.py --json benchmarks/results/shooting.json
     python benchmarks/shooting.py --only teo crane --json benchmarks/results/shooting.json
+    python benchmarks/shooting.py --only teo rayleigh crane --p 100 --configs slsqp ipopt ipopt-ms \
+        --json benchmarks/results/shooting_p100.json
 
 With ``--only`` and an existing ``--json`` file the other problems' rows are kept.
 """
@@ -81,10 +83,11 @@ def main(argv=None) -> int:
     ap.add_argument("--grids", nargs="*", default=list(GRIDS))
     ap.add_argument("--strategies", nargs="*", default=list(STRATEGIES))
     ap.add_argument("--limit", type=float, default=120.0, help="seconds per solve before it is stopped")
+    ap.add_argument("--p", type=int, default=None, help="the number of intervals of every problem (default: its own P)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--load", default="", help="how loaded the machine was during the run (stored with the results)")
     args = ap.parse_args(argv)
-    sizes = problems()
+    sizes = problems() if args.p is None else {name: args.p for name in problems()}
     names = args.only or list(sizes)
     result = {"benchmark": "shooting", "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
               "machine": machine_info(), "settings": {

@@ -158,7 +158,7 @@ def _shooting_cell(r: dict | None) -> str:
 def _shooting_ratio(rows: dict) -> float | None:
     """IPOPT multiple / single shooting seconds where both end SUCCESS at the same cost (1e-6 relative)."""
     a, b = rows.get("ipopt-ms") or {}, rows.get("ipopt") or {}
-    if a.get("status") == b.get("status") == "SUCCESS" and abs(a["cost"] - b["cost"]) <= 1e-6 * max(1.0, abs(b["cost"])):
+    if a.get("status") == b.get("status") == "SUCCESS" and abs(a["cost"] - b["cost"]) <= 1e-6 * abs(b["cost"]) + 1e-12:
         return a["seconds"] / b["seconds"]
     return None
 

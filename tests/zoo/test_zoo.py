@@ -168,6 +168,11 @@ def test_cpet_equal_intervals_with_a_guess_matches_reference(name, guess, refere
 # slack), and cannot go below the continuous optimum: by 1e-6 relative for the closed forms (ANALYTIC), by
 # 1e-5 for values printed by other solvers (COPS prints 6 digits of its own discretization: Goddard's
 # -1.01283 is above the continuous optimum, which a verified 20-interval control reaches to -1.0128369).
+#: Published values known only as a discretized solver's result, to the tolerance its source checks them
+#: at: robot-arm's 9.14138 is COPS' trapezoidal value at nh = 200, checked at rtol 1e-4 by
+#: MadNLP/COPSBenchmark.jl; cpet's verified time-scaled solution reaches 9.14091 (the entry's notes).
+SOLVER_RTOL = {"robot-arm": 1e-4}
+
 FAST = ("bryson-denham", "hull-parameter", "min-time-double-integrator-2d", "brachistochrone", "moon-lander",
         "hanging-chain", "goddard", "linear-tangent-steering")
 
@@ -179,7 +184,7 @@ def _default(name, reference):
     assert sol.max_violation <= 1e-6 and sol.terminal_error <= 1e-6
     ref = reference[name]["resimulated_cost"]
     assert sol.cost <= ref + 1e-6 * max(1.0, abs(ref))
-    floor = 1e-6 if name in ANALYTIC else 1e-5
+    floor = 1e-6 if name in ANALYTIC else SOLVER_RTOL.get(name, 1e-5)
     assert sol.cost >= entry.published - floor * max(1.0, abs(entry.published))
 
 

@@ -20,12 +20,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from child import run_child  # noqa: E402
 from machine import machine_info  # noqa: E402
 
 #: name -> (how the problem is built, P).  "cart" is the README's problem.
@@ -76,15 +76,7 @@ print(json.dumps({{"status": sol.status.name, "cost": float(sol.cost), "max_viol
 def run_one(name: str, backend: str, limit: float) -> dict:
     kind, P = PROBLEMS[name]
     code = CHILD.format(kind=kind, P=P, name=name, backend=BACKENDS[backend])
-    env = dict(os.environ, PYTHONPATH=os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src"))
-    start = time.perf_counter()
-    try:
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=limit, env=env)
-    except subprocess.TimeoutExpired:
-        return {"status": "TIMEOUT", "seconds": time.perf_counter() - start, "limit": limit}
-    if out.returncode != 0:
-        return {"status": "ERROR", "error": out.stderr.strip().splitlines()[-1:]}
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return run_child(code, limit)
 
 
 def compare(rows: dict) -> dict:

@@ -21,12 +21,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from child import run_child  # noqa: E402
 from machine import machine_info  # noqa: E402
 
 EXAMPLES = ("teo", "rayleigh", "crane")
@@ -65,15 +65,7 @@ def problems() -> dict:
 def run_one(name: str, P: int, strategy: str, config: str, ts: bool, limit: float) -> dict:
     nlp, formulation = CONFIGS[config]
     code = CHILD.format(name=name, P=P, strategy=strategy, examples=EXAMPLES, ts=ts, nlp=nlp, formulation=formulation)
-    env = dict(os.environ, PYTHONPATH=os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "src"))
-    start = time.perf_counter()
-    try:
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=limit, env=env)
-    except subprocess.TimeoutExpired:
-        return {"status": "TIMEOUT", "seconds": time.perf_counter() - start, "limit": limit}
-    if out.returncode != 0:
-        return {"status": "ERROR", "error": out.stderr.strip().splitlines()[-1:]}
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return run_child(code, limit)
 
 
 def main(argv=None) -> int:

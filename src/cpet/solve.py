@@ -168,7 +168,8 @@ def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp=
         x0; "multiple-shooting": the interval-boundary states are decisions too, with continuity rows
         (block-sparse derivatives); "auto" (default): multiple shooting for the pointwise strategy on
         IPOPT when ``grid`` has equal intervals, and for an equal-interval NLP whose single-shooting
-        sweep is NaN or inf at its start; single shooting otherwise (``cpet.shooting.formulated``).  The Solution and its certificate are the same either way.
+        sweep is NaN or inf at its start; single shooting otherwise (``cpet.shooting.formulated``).
+        The Solution and its certificate are the same either way.
     """
     from .starts import solve_starts, starts_from
 

@@ -161,10 +161,7 @@ def _derivatives(ev, exact: bool) -> tuple[dict, dict]:
         f, g = F[0], F[1:]
         grad_f = ca.Function("cpet_grad_f", [zeta, par], [f, ca.densify(ca.gradient(f, zeta))])
         jac_g = ca.Function("cpet_jac_g", [zeta, par], [g, ca.jacobian(g, zeta)])
-        zm, pm = ca.MX.sym("zeta", nz), ca.MX.sym("par", nd + nw + nz)
-        Fm = fun(pm[nd + nw:] * zm, pm[:nd], pm[nd:nd + nw])
-        _DERIVATIVES[key] = [{"x": zm, "p": pm, "f": Fm[0], "g": Fm[1:]}, {"grad_f": grad_f, "jac_g": jac_g}, None,
-                             {"x": zeta, "p": par, "f": f, "g": g}]
+        _DERIVATIVES[key] = [_mx_nlp(fun), {"grad_f": grad_f, "jac_g": jac_g}, None, {"x": zeta, "p": par, "f": f, "g": g}]
     entry = _DERIVATIVES[key]
     if exact and entry[2] is None:
         entry[2] = _hess_lag(ev, entry[3])
@@ -176,12 +173,16 @@ def _graph_nlp(ev) -> dict:
     """The scaled NLP as one MX graph of the evaluator's function, for nlpsol to differentiate
     itself (its gradient, Jacobian and exact Hessian keep the graph's sparsity)."""
     if ev.key not in _DERIVATIVES:
-        fun = ev.function
-        nz, nd, nw = fun.size1_in(0), fun.size1_in(1), fun.size1_in(2)
-        zm, pm = ca.MX.sym("zeta", nz), ca.MX.sym("par", nd + nw + nz)
-        Fm = fun(pm[nd + nw:] * zm, pm[:nd], pm[nd:nd + nw])
-        _DERIVATIVES[ev.key] = [{"x": zm, "p": pm, "f": Fm[0], "g": Fm[1:]}]
+        _DERIVATIVES[ev.key] = [_mx_nlp(ev.function)]
     return _DERIVATIVES[ev.key][0]
+
+
+def _mx_nlp(fun: ca.Function) -> dict:
+    """{x: ζ, p: (data, w, D), f, g} of nlpsol, F(D·ζ, data, w) as one call of ``fun`` (MX)."""
+    nz, nd, nw = fun.size1_in(0), fun.size1_in(1), fun.size1_in(2)
+    zm, pm = ca.MX.sym("zeta", nz), ca.MX.sym("par", nd + nw + nz)
+    Fm = fun(pm[nd + nw:] * zm, pm[:nd], pm[nd:nd + nw])
+    return {"x": zm, "p": pm, "f": Fm[0], "g": Fm[1:]}
 
 
 def _hess_lag(ev, nlp: dict) -> ca.Function:

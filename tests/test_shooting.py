@@ -74,7 +74,7 @@ def test_the_jacobian_is_block_sparse():
     entries, where every row of single shooting's terminal conditions reads every control."""
     grid = ControlGrid(p=8, time_scaling=False)
     _, base, lifted = _evaluators(cart(), grid, Pointwise())
-    J = lifted._fun_jac.sparsity_out(1)
+    J = lifted.jacobian_function().sparsity_out(1)
     starts = J.get_crs()[0]
     per_row = [starts[i + 1] - starts[i] for i in range(J.size1() - lifted.n_lift, J.size1())]
     assert max(per_row) == 2 + 1 + 1, per_row

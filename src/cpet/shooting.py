@@ -37,7 +37,7 @@ from .errors import OptionsError
 from .evaluate import _at_waypoints, _interval_columns, _interval_function, _output_function, _point_function
 from .evaluate import _pointwise_function, _step_function
 from .integrate import tableau
-from .nlp.base import NLP, NLPBackend, NLPResult, fixed_result, locate_nonfinite
+from .nlp.base import NLP, NLPBackend, NLPResult, NLPStatus, fixed_result, locate_nonfinite
 
 __all__ = ["MultipleShooting", "ShootingEvaluator", "FORMULATIONS", "WHEN", "formulated"]
 
@@ -46,12 +46,12 @@ FORMULATIONS = ("auto", "single-shooting", "multiple-shooting")
 #: A start whose single-shooting sweep carries a state beyond this many times its scale
 #: (max(|x0|, |target|, 1)) starts the boundary states on a straight line instead (``lift``).
 GROWTH = 1e3
-_LIFTED: dict = {}   # structure key of the single-shooting evaluator -> (F, (F, dF/dz), build seconds)
+_LIFTED: dict = {}   # structure key of the single-shooting evaluator -> {"F", "graph", "seconds", "FJ" once built}
 
 
-def _lifted_functions(fs) -> tuple[ca.Function, ca.Function, float]:
-    """F(ζ, data, w) of the lifted NLP and (F, dF/dζ), ζ = (z, X_1 … X_{p−1}): the single-shooting
-    functionals (outputs, then pointwise rows), then the continuity rows.
+def _lifted_functions(fs) -> dict:
+    """{"F": F(ζ, data, w) of the lifted NLP, "graph": (ζ, data, w, F), "seconds"}, ζ = (z, X_1 … X_{p−1}):
+    the single-shooting functionals (outputs, then pointwise rows), then the continuity rows.
 
     One MX graph over the interval function (SX, m RK steps) mapped over the p intervals: it
     builds in milliseconds, and CasADi differentiates it interval by interval (the derivatives of
@@ -81,8 +81,7 @@ def _lifted_functions(fs) -> tuple[ca.Function, ca.Function, float]:
         F = ca.vertcat(F, ca.vec(out[1]), pw_f(yN[n], yN[:n], u_end, params, w, e))
     F = ca.vertcat(F, ca.vec(ends[:n, : p - 1] - X))
     fun = ca.Function("F_ms", [zeta, data, w], [F])
-    fun_jac = ca.Function("FJ_ms", [zeta, data, w], [F, ca.jacobian(F, zeta)])
-    return fun, fun_jac, time.perf_counter() - start
+    return {"F": fun, "graph": (zeta, data, w, F), "seconds": time.perf_counter() - start}
 
 
 class ShootingEvaluator:
@@ -104,14 +103,15 @@ class ShootingEvaluator:
         self.rebuilt = base.key not in _LIFTED
         if self.rebuilt:
             _LIFTED[base.key] = _lifted_functions(base.fs)
-        self._fun, self._fun_jac, self._seconds = _LIFTED[base.key]
+        self._lifted = _LIFTED[base.key]
+        self._fun = self._lifted["F"]
         grid = base.layout.grid
         self.n_z, self.n_lift = base.layout.n, base.problem.n * (grid.p - 1)
         self.nfev = self.njev = 0
 
     @property
     def build_seconds(self) -> float:
-        return self._seconds if self.rebuilt else 0.0
+        return self._lifted["seconds"] if self.rebuilt else 0.0
 
     @property
     def function(self) -> ca.Function:
@@ -123,8 +123,20 @@ class ShootingEvaluator:
 
     def values_and_jacobian(self, zeta, w=(), data=None):
         self.njev += 1
-        F, J = self._fun_jac(zeta, self._data(data), _w(w, self.fs.n_w))
+        F, J = self.jacobian_function()(zeta, self._data(data), _w(w, self.fs.n_w))
         return np.asarray(F).reshape(-1), np.asarray(J)
+
+    def jacobian_function(self) -> ca.Function:
+        """(ζ, data, w) -> (F, dF/dζ), built on first request: IPOPT differentiates the graph itself
+        and never asks, and ``ca.jacobian`` is most of the lifted build (0.32 of 0.33 s, the crane
+        at p = 100 with the pointwise rows)."""
+        lifted = self._lifted
+        if "FJ" not in lifted:
+            start = time.perf_counter()
+            zeta, data, w, F = lifted["graph"]
+            lifted["FJ"] = ca.Function("FJ_ms", [zeta, data, w], [F, ca.jacobian(F, zeta)])
+            lifted["seconds"] += time.perf_counter() - start
+        return lifted["FJ"]
 
     def _data(self, data) -> np.ndarray:
         return self.data if data is None else np.asarray(data, dtype=float)
@@ -181,9 +193,9 @@ class MultipleShooting(NLPBackend):
 
     ``inner`` solves the lifted NLP (IPOPT by default: its exact Hessian is then block-sparse).
     ``when`` (``WHEN``): "always" lifts every NLP; "non-finite" solves an NLP in single shooting
-    with ``inner`` unless it has equal intervals and its single-shooting functionals are NaN or inf
-    at the start point (the sweep from x0 runs away, and single shooting would stop there with
-    nothing), and lifts that one, its result message saying so.  The result carries the control decisions z, the
+    with ``inner`` and, when that ends NUMERICAL on equal intervals because the single-shooting
+    functionals are NaN or inf at the start point (the sweep from x0 runs away), solves the lifted
+    NLP instead, its result message saying so.  The result carries the control decisions z, the
     single-shooting functionals at z, the multipliers of the original rows, and in ``lam_lifted``
     those of the continuity rows (a warm start of the next outer step).
     """
@@ -223,15 +235,17 @@ class MultipleShooting(NLPBackend):
         if fixed is not None:
             return fixed
         if self.when == "non-finite":
-            reason = self._runaway(nlp)
+            single = self.inner.solve(nlp, callback)
+            reason = self._runaway(nlp) if single.status is NLPStatus.NUMERICAL else None
             if reason is None:
-                return self.inner.solve(nlp, callback)
+                return single
             res = self._lifted_solve(nlp, callback)
-            return replace(res, message=f"multiple shooting ({reason}): {res.message}")
+            return replace(res, message=f"multiple shooting ({reason}): {res.message}", nit=res.nit + single.nit)
         return self._lifted_solve(nlp, callback)
 
     def _runaway(self, nlp: NLP) -> str | None:
-        """Why single shooting cannot start ``nlp`` (its functionals NaN or inf at z0), when it is lifted
+        """After a NUMERICAL single-shooting solve: why single shooting cannot start ``nlp`` (its
+        functionals NaN or inf at z0; a healthy solve is not asked, so it costs no sweep), when it is lifted
         instead: on equal intervals, within the inner backend's size limit; else None.  A time-scaled
         NLP is not lifted: the Goddard rocket's, lifted, took SLSQP 24 s to its iteration limit, where the
         start pipeline's guess starts find the optimum in under a second."""

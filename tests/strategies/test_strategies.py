@@ -255,3 +255,57 @@ def test_least_violation_phase_restores_a_feasible_problem(c):
     assert sol.success and sol.status is Status.SUCCESS, sol.message
     assert sol.verification.constraints["ahead"].max <= 1e-6
     assert sol.cost == pytest.approx(c ** 2, rel=1e-2)   # u ≡ c is optimal: ∫ u² = c²
+
+
+class _NeverConverged(cpet.NLPBackend):
+    """SLSQP whose every solve is reported as stopped at its iteration limit (a solver that reaches the
+    optimum but never meets its own tolerance: IPOPT at δ = 1e9 on bryson-denham)."""
+
+    name = "slsqp"
+
+    def __init__(self):
+        from cpet.nlp.slsqp import SLSQP
+
+        self.inner = SLSQP()
+
+    def solve(self, nlp, callback=None):
+        from dataclasses import replace
+
+        return replace(self.inner.solve(nlp), status=cpet.NLPStatus.MAX_ITER, message="iteration limit (test)")
+
+
+class _PatientExactPenalty(ExactPenalty):
+    max_retries = 5
+
+
+@pytest.mark.parametrize("strategy", [cpet.Pointwise(max_retries=5), _PatientExactPenalty()], ids=["pointwise", "exact-penalty"])
+def test_a_resume_without_progress_is_not_resumed_again(strategy):
+    """x' = u, x ≥ t/2, min ∫(u − 1)² + 1: u ≡ 1 is optimal, away from the constraint; every solve 'stops
+    early'.  Resumes go on only while they move the objective (``strategies.base.stalled_resume``):
+    the loop ends FEASIBLE at the first resume that returns the same objective, well before
+    max_retries = 5 resumes."""
+    pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0, control_bounds=(-1, 1),
+                 running_cost=lambda t, x, u, p: (u[0] - 1) ** 2 + 1,
+                 path=[PathConstraint("ahead", lambda t, x, u, p: 0.5 * t - x[0])])
+    sol = solve(pb, ControlGrid(p=4, time_scaling=False), strategy=strategy, nlp=_NeverConverged(), starts="single")
+    actions = [step.action.value for step in sol.outer]
+    assert set(actions) == {"retry"} and 2 <= len(actions) <= 3, actions
+    assert sol.outer[-1].objective == pytest.approx(sol.outer[-2].objective, rel=1e-9)
+    assert sol.status is Status.FEASIBLE and ("did not converge" in sol.message or "iteration limit" in sol.message)
+    assert sol.cost == pytest.approx(1.0, rel=1e-6)   # ∫ (0 + 1) dt = 1 at u ≡ 1, by hand
+
+
+def test_stalled_resume_compares_objective_and_violation():
+    """The rule itself: unchanged objective (1e-9 relative) and violation not lowered by 1 %: stalled."""
+    from cpet.nlp.base import NLPResult
+    from cpet.strategies.base import stalled_resume
+
+    class V:
+        def __init__(self, v):
+            self.max_violation = v
+
+    res = NLPResult(np.zeros(1), 4.0224921825, cpet.NLPStatus.MAX_ITER, "", 1000, 1000, 1000)
+    assert not stalled_resume(None, res, V(9.3e-7))                      # nothing resumed
+    assert stalled_resume((4.0224921825 + 4e-12, 9.35e-7), res, V(9.345e-7))
+    assert not stalled_resume((4.0225, 9.35e-7), res, V(9.35e-7))        # the objective moved
+    assert not stalled_resume((4.0224921825, 9.35e-7), res, V(5e-7))     # the violation fell

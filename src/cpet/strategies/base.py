@@ -35,7 +35,12 @@ from ..records import Action, OuterStep
 from ..solution import Status
 from ..verification import Verification
 
-__all__ = ["Strategy", "Context", "Outcome", "judge", "classify", "number", "budget"]
+__all__ = ["Strategy", "Context", "Outcome", "judge", "classify", "number", "budget", "stalled_resume"]
+
+#: A resumed NLP solve that moved its objective by at most this (relative) without lowering the
+#: violation made no progress, and resuming it again repeats the same stall: IPOPT at δ = 1e9 on
+#: the zoo's bryson-denham ran 1000 iterations and changed the objective by 1e-12 relative.
+RESUME_PROGRESS = 1e-9
 
 
 class Context(Protocol):
@@ -178,6 +183,16 @@ def judge(res: NLPResult, ver: Verification, tol: float) -> tuple[Status, str]:
     if res.status is NLPStatus.MAX_ITER:
         return Status.MAX_ITER, res.message
     return Status.NLP_FAILED, res.message
+
+
+def stalled_resume(resumed: tuple | None, res: NLPResult, ver: Verification) -> bool:
+    """Whether ``res``, the solve that resumed an early-stopped one whose (objective, max violation)
+    is ``resumed`` (None: ``res`` resumed nothing), made no progress (``RESUME_PROGRESS``)."""
+    if resumed is None:
+        return False
+    f0, v0 = resumed
+    same_objective = abs(res.f - f0) <= RESUME_PROGRESS * max(1.0, abs(f0))
+    return bool(same_objective and ver.max_violation >= 0.99 * v0)
 
 
 def stopped(res: NLPResult, ver: Verification, w, best: tuple | None, tol: float) -> Outcome:

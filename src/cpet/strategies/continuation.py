@@ -3,7 +3,8 @@
 One NLP solve per outer step, each judged by verify():
 
 * converged and verified feasible (ACCEPT), or feasible after an early NLP stop (RETRY,
-  solved again up to ``max_retries`` times): the iterate is kept; a margin wider than the
+  solved again up to ``max_retries`` times, unless a resumed solve made no progress,
+  ``base.stalled_resume``): the iterate is kept; a margin wider than the
   gap it covers is lowered once (``Margins.relax``), else the strategy ``refine``s its
   parameters (ε ← ε/10) or ends;
 * violated: a terminal error that is the RK grid's own discretization error shifts the
@@ -29,7 +30,7 @@ from ..nlp.base import NLPResult
 from ..records import Action
 from ..solution import Status
 from ..verification import Verification
-from .base import Context, Outcome, Strategy, classify, step_record, stopped
+from .base import Context, Outcome, Strategy, classify, stalled_resume, step_record, stopped
 from .defect import corrected_targets
 from .least_violation import least_violation, least_violation_evaluator
 from .margins import Margins
@@ -51,6 +52,7 @@ class ContinuationState:
     phased: bool = False                # a least-violation phase ran
     seen_feasible: bool = False         # some step verified feasible: no least-violation phase
     retries: int = 0
+    resumed: tuple | None = None        # (objective, max violation) of the solve a retry resumes
     lv_converged: bool = False          # the least-violation phase ran and its NLP converged
     lv_evaluator: object = field(default=None, repr=False)
 
@@ -123,10 +125,11 @@ class ContinuationStrategy(Strategy):
     def _after(self, ctx, state, res, ver, w, action) -> bool:
         """Update the state after a solve; False ends the loop."""
         state.seen_feasible = state.seen_feasible or action in (Action.ACCEPT, Action.RETRY)
-        if action is Action.RETRY and state.retries < self.max_retries:
+        if action is Action.RETRY and state.retries < self.max_retries and not stalled_resume(state.resumed, res, ver):
             state.retries += 1
+            state.resumed = (res.f, ver.max_violation)
             return True
-        state.retries = 0
+        state.retries, state.resumed = 0, None
         if action is Action.VIOLATED:
             state.least = _less(state.least, res.z, w, ver)
             if not res.success:           # two failed NLP solves in a row, the violation not cut by 10 %

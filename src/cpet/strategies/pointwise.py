@@ -13,7 +13,7 @@ verify() (the dense DOP853 re-simulation on the user's own functions):
 * verified feasible and converged: done (SUCCESS); a margin wider than the gap it covers is
   first lowered once and the NLP solved again (``Margins.relax``);
 * feasible after an early NLP stop: the iterate is kept (FEASIBLE) and the NLP resumed, up to
-  ``max_retries`` times;
+  ``max_retries`` times in a row, unless a resumed solve made no progress (``stalled_resume``);
 * violated: a terminal target missed by the RK grid's own discretization error shifts the
   NLP's targets (``defect``); a violation between stage points raises η_i by 1.5× the gap
   (``Margins.raise_for``) and the NLP is solved again from the last point; an NLP that stopped
@@ -43,7 +43,7 @@ import numpy as np
 from ..errors import OptionsError
 from ..records import Action
 from ..solution import Status
-from .base import Context, Outcome, Strategy, budget, classify, judge, number, step_record, stopped
+from .base import Context, Outcome, Strategy, budget, classify, judge, number, stalled_resume, step_record, stopped
 from .defect import corrected_targets
 from .direct import base_functionals
 from .margins import Margins
@@ -100,7 +100,7 @@ class Pointwise(Strategy):
         margins = Margins.of(ctx.problem, self.margin_offset(ctx.problem))
         margins.eta[:] = self.margin0
         data, z = np.array(ctx.data, dtype=float), ctx.z0
-        best, retries = None, 0
+        best, retries, resumed = None, 0, None
         res = ver = w = None
         for _ in range(self.max_outer):
             w = margins.eta.copy()
@@ -111,24 +111,22 @@ class Pointwise(Strategy):
             if action is Action.STOP:
                 return stopped(res, ver, w, best, ctx.tol)
             z = res.z
+            resume = retries < self.max_retries and not stalled_resume(resumed, res, ver)
+            retries, resumed = (retries + 1, (res.f, ver.max_violation)) if resume else (0, None)
             if action in (Action.ACCEPT, Action.RETRY):
                 best = (res.z, w, *judge(res, ver, ctx.tol))
                 ctx.keep(res.z, w, ver)
-                if action is Action.RETRY and retries < self.max_retries:
-                    retries += 1
+                if action is Action.RETRY and resume:
                     continue
+                retries, resumed = 0, None
                 if margins.relax(ctx, ver):
-                    retries = 0
                     continue
                 return Outcome(*best)
             shifted = corrected_targets(ctx, res.z, w, data, ver)
-            if shifted is not None:
-                data, retries = shifted, 0
-            elif margins.raise_for(ctx, res.z, w, data, ver):
-                retries = 0
-            elif not res.success and retries < self.max_retries:
-                retries += 1
-            else:
+            if shifted is not None or margins.raise_for(ctx, res.z, w, data, ver):
+                data = data if shifted is None else shifted
+                retries, resumed = 0, None
+            elif res.success or not resume:
                 break
         return self._final(ctx, res, ver, w, best, margins)
 

@@ -37,6 +37,22 @@ def test_grid_epigraph_then_confirmed_bisection_on_tube():
     assert b.outer[0].value("psi") == 0.0 and b.outer[0].value("delta") < g.delta
 
 
+@pytest.mark.parametrize("p", [1, 4])
+@pytest.mark.parametrize("formulation", ["multiple-shooting", "single-shooting"])
+def test_grid_epigraph_formulations_reach_the_analytic_delta(formulation, p):
+    """Lifted boundary states or one sweep from x0 (p = 1: nothing to lift): δ* = 0.5 analytic (tube
+    docstring), the re-simulated clearance to 1e-5 relative, x(2) = 1 re-simulated."""
+    g = grid_epigraph(tube(), ControlGrid(p=p), 0.0, formulation=formulation)
+    assert g.success, g.ipopt
+    assert g.delta == pytest.approx(0.5, rel=1e-5)
+    assert g.hard <= 1e-6
+
+
+def test_grid_epigraph_formulation_is_checked():
+    with pytest.raises(OptionsError, match="formulation"):
+        grid_epigraph(tube(), ControlGrid(p=4), 0.0, formulation="collocation")
+
+
 def test_plan_method_is_checked():
     with pytest.raises(OptionsError, match="MaxminPlan.method"):
         MaxminPlan(starts=(("zero", 0.0),), method="fast")

@@ -12,7 +12,11 @@ the RK grid misses is shifted by its defect (as ``strategies.defect``), and the 
 again from the last point.
 
 The sweep is the RK step function of ``cpet.evaluate``, one SX function per interval called p times
-in an MX graph; IPOPT gets the exact Hessian of the Lagrangian by CasADi's AD of it.  The NLP's δ
+in an MX graph; IPOPT gets the exact Hessian of the Lagrangian by CasADi's AD of it.  With
+``formulation="multiple-shooting"`` (the default) the states at the interior interval boundaries
+are decisions too, tied by continuity rows as in ``cpet.shooting`` (the integrals are not lifted:
+each interval integrates its own part), so that Hessian is block-sparse; "single-shooting"
+integrates once from x0.  The NLP's δ
 proves nothing by itself: the δ reported is the smallest clearance of the dense-grid re-simulation,
 and Algorithm 3.1 (``bisection.confirm_bisection``) starts from the control to bracket the root of
 Ψ around it.
@@ -27,18 +31,21 @@ import casadi as ca
 import numpy as np
 
 from .. import interrupts
-from ..errors import ProblemError
+from ..errors import OptionsError, ProblemError
 from ..evaluate import _output_function, _path_function, _point_function, _step_function
 from ..grid import ControlGrid
 from ..guess import initial_z
 from ..integrate import tableau
 from ..nlp.ipopt import _StopOnCtrlC
+from ..shooting import GROWTH, _scales
 from ..strategies.direct import base_functionals
 from ..verify import verify
 from .problem import MaxMin, clearance_indices
 from .report import hard_violation
 
-__all__ = ["GridEpigraph", "grid_epigraph"]
+__all__ = ["GridEpigraph", "grid_epigraph", "FORMULATIONS"]
+
+FORMULATIONS = ("multiple-shooting", "single-shooting")
 
 #: A start near the optimum (``warm=True``): a small initial barrier parameter and the start kept
 #: within 1e-9 of its bounds.  Measured on robot-one-obstacle, p = 20 × 80 steps, from the 20-step
@@ -81,18 +88,21 @@ class _GridNLP:
     clear: list
     hard: list
     build_seconds: float
+    n_lift: int = 0          # boundary states among the variables (multiple shooting), else 0
 
 
-def _build(mm: MaxMin, grid: ControlGrid, delta_scale: float, ipopt_tol: float, maxiter: int, warm: bool) -> _GridNLP:
-    """The scaled NLP in x = (z/D, δ/s) and its IPOPT solver (built once per MaxMin, grid and settings).
+def _build(mm: MaxMin, grid: ControlGrid, delta_scale: float, ipopt_tol: float, maxiter: int, warm: bool,
+           lifted: bool = True) -> _GridNLP:
+    """The scaled NLP in x = (z/D, δ/s, X/S) and its IPOPT solver (built once per MaxMin, grid and settings).
 
     Rows: the problem's own constraints F (terminal, horizon, canonical), then the path values of
     every interval's m + 1 points, interval by interval: x_δ + (−g_i + η_i)/s for a clearance,
-    h_l + η_l for a hard constraint.  The sweep is one SX function of an interval called p times
-    in an MX graph, so CasADi's exact Hessian of the Lagrangian is built from per-interval SX
+    h_l + η_l for a hard constraint; lifted, then the continuity rows (I_k(X_k) − X_{k+1})/S of the
+    boundary states X (scales S, a parameter).  The sweep is one SX function of an interval called
+    p times in an MX graph, so CasADi's exact Hessian of the Lagrangian is built from per-interval SX
     derivatives (milliseconds to build, where the inlined graph took seconds).
     """
-    key = (id(mm), grid.key(), delta_scale, ipopt_tol, maxiter, warm)
+    key = (id(mm), grid.key(), delta_scale, ipopt_tol, maxiter, warm, lifted)
     if key in _BUILT and _BUILT[key][0] is mm:
         return _BUILT[key][1]      # [2]: the iteration callback, kept alive with its solver
     start = time.perf_counter()
@@ -110,17 +120,18 @@ def _build(mm: MaxMin, grid: ControlGrid, delta_scale: float, ipopt_tol: float, 
     c = np.array([1.0 / delta_scale if i in clear else 1.0 for i in range(ng)])
     mask = np.array([1.0 if i in clear else 0.0 for i in range(ng)])
     parts = _Parts(fs, layout, D, np.tile(c, points * grid.p), np.tile(mask, points * grid.p))
-    x, par = ca.MX.sym("x", layout.n + 1), ca.MX.sym("par", fs.n_data + ng)
-    nlp = {"x": x, "p": par, "f": -x[-1], "g": parts.scaled_rows(x, par)}
+    n_lift = aux.n * (grid.p - 1) if lifted else 0
+    x, par = ca.MX.sym("x", layout.n + 1 + n_lift), ca.MX.sym("par", fs.n_data + ng + n_lift)
+    nlp = {"x": x, "p": par, "f": -x[layout.n], "g": parts.scaled_rows(x, par, lifted)}
     opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": ipopt_tol,
             "ipopt.max_iter": maxiter, "ipopt.mu_strategy": "adaptive", "show_eval_warnings": False,
             **(WARM if warm else {})}
-    opts["iteration_callback"] = _StopOnCtrlC(layout.n + 1, nlp["g"].numel(), par.numel())
+    opts["iteration_callback"] = _StopOnCtrlC(x.numel(), nlp["g"].numel(), par.numel())
     solver = ca.nlpsol("cpet_grid_epigraph", "ipopt", nlp, opts)
     z, data = ca.MX.sym("z", layout.n), ca.MX.sym("data", fs.n_data)
-    G, yT = parts.rows(z, data)
-    out = _GridNLP(solver, ca.Function("rows", [z, data], [G, yT[: aux.n]]), layout, fs, D, clear, hard,
-                   time.perf_counter() - start)
+    G, yT, X = parts.rows(z, data, boundaries=True)
+    out = _GridNLP(solver, ca.Function("rows", [z, data], [G, yT[: aux.n], X]), layout, fs, D, clear, hard,
+                   time.perf_counter() - start, n_lift)
     _BUILT.clear()
     _BUILT[key] = (mm, out, opts["iteration_callback"])
     return out
@@ -144,22 +155,46 @@ class _Parts:
                                  data[self.n + 1:], data[self.n], ca.SX(0, 1), ca.SX(self.n, 0))[1:]
         self.phi = ca.Function("phi", [yp, zs, data], [F])
 
-    def rows(self, z, data):
-        """(path values [ng × p(m+1)], y(T)) of z."""
+    def rows(self, z, data, boundaries: bool = False):
+        """(path values [ng × p(m+1)], y(T)) of z's sweep from x0; with ``boundaries`` also the states
+        at the interior boundaries [n × (p − 1)]."""
         Vk = self.V(z, data)
-        y, g = ca.vertcat(data[: self.n], 0, ca.MX.zeros(self.ny - self.n - 1)), []
+        y, g, X = ca.vertcat(data[: self.n], 0, ca.MX.zeros(self.ny - self.n - 1)), [], []
         for k in range(self.p):
             y, gk = self.interval(y, Vk[:, k])
             g.append(gk)
-        return ca.reshape(ca.vertcat(*g), len(self.layout.problem.path), -1), y
+            X.append(y[: self.n])
+        G = ca.reshape(ca.vertcat(*g), len(self.layout.problem.path), -1)
+        return (G, y, ca.horzcat(*X[:-1])) if boundaries else (G, y)
 
-    def scaled_rows(self, x, par):
+    def lifted_rows(self, z, X, data):
+        """(path values, y(T), continuity residuals [n × (p − 1)]) with interval k started from the
+        boundary state X_k (X_0 = x0) at t_k = Σ_{j<k} θ_j / p, its integrals from 0 and summed."""
+        Vk, n, nq = self.V(z, data), self.n, self.ny - self.n - 1
+        theta = Vk[2 * self.layout.problem.r, :]
+        t_k = ca.mtimes(theta, ca.DM(np.triu(np.ones((self.p, self.p)), 1))) / self.p
+        starts = ca.vertcat(ca.horzcat(data[:n], X), t_k, ca.MX.zeros(nq, self.p))
+        g, ends = [], []
+        for k in range(self.p):
+            yk, gk = self.interval(starts[:, k], Vk[:, k])
+            g.append(gk)
+            ends.append(yk)
+        E = ca.horzcat(*ends)
+        y = ca.vertcat(E[: n + 1, self.p - 1], ca.sum2(E[n + 1:, :]))
+        return ca.reshape(ca.vertcat(*g), len(self.layout.problem.path), -1), y, E[:n, : self.p - 1] - X
+
+    def scaled_rows(self, x, par, lifted: bool):
         """The scaled NLP's constraint rows (``_build``)."""
-        D, nd = self.D, self.fs.n_data
-        z, data, eta = x[:-1] * D[:-1], par[:nd], par[nd:]
-        G, yp = self.rows(z, data)
+        D, nd, nz, ng = self.D, self.fs.n_data, self.layout.n, len(self.layout.problem.path)
+        z, data, eta = x[:nz] * D[:-1], par[:nd], par[nd:nd + ng]
+        if lifted:
+            S = ca.reshape(par[nd + ng:], self.n, -1)
+            G, yp, gap = self.lifted_rows(z, ca.reshape(x[nz + 1:], self.n, -1) * S, data)
+        else:
+            G, yp = self.rows(z, data)
         reps = self.c.size // max(eta.numel(), 1)
-        return ca.vertcat(self.phi(yp, z, data), x[-1] * self.mask + self.c * (ca.vec(G) + ca.repmat(eta, reps, 1)))
+        rows = ca.vertcat(self.phi(yp, z, data), x[nz] * self.mask + self.c * (ca.vec(G) + ca.repmat(eta, reps, 1)))
+        return ca.vertcat(rows, ca.vec(gap / S)) if lifted else rows
 
 
 def _interval_points(fs, layout) -> ca.Function:
@@ -186,35 +221,41 @@ def _interval_points(fs, layout) -> ca.Function:
 
 def grid_epigraph(mm: MaxMin, grid: ControlGrid, guess=None, *, tol: float = 1e-6, rounds: int = 1,
                   ipopt_tol: float = 1e-8, maxiter: int = 3000, verify_points: int = 10_000,
-                  warm: bool = False) -> GridEpigraph:
+                  warm: bool = False, formulation: str = "multiple-shooting") -> GridEpigraph:
     """Maximize δ in epigraph form at the grid points (module docstring), from ``guess``.
 
     ``guess``: as ``solve``'s (constant, u(t), Solution, or a decision vector of the auxiliary
     layout).  ``rounds``: NLP solves at most (the first, then one per margin or target update).
     Measured on robot-one-obstacle (p = 20, three starts): the margin rounds lowered the verified δ
     from 0.5568794 to 0.5568613 and tripled the iterations, so one round is the default; the
-    bisection that follows judges the control on the dense grid anyway.
+    bisection that follows judges the control on the dense grid anyway.  ``formulation``:
+    "multiple-shooting" (boundary states lifted, module docstring) or "single-shooting".
     """
+    if formulation not in FORMULATIONS:
+        raise OptionsError(f"grid_epigraph: formulation {formulation!r}; use one of {FORMULATIONS}.")
     t0 = time.perf_counter()
     aux = mm.auxiliary()
     layout0 = grid.layout(aux)
     z = initial_z(layout0, guess)[: layout0.n]
     s = max(abs(_start_clearance(mm, grid, z)), 1.0)
-    g = _build(mm, grid, s, ipopt_tol, maxiter, warm)
+    g = _build(mm, grid, s, ipopt_tol, maxiter, warm, lifted=formulation == "multiple-shooting" and grid.p > 1)
     lay, names = g.layout, [aux.path[i].name for i in range(len(aux.path))]
     data = np.array(g.fs.data_vector(), dtype=float)
     eta = np.zeros(len(aux.path))
     lbz, ubz = lay.bounds()
     lo, hi = mm.delta_bounds
-    lbx, ubx = np.append(lbz, lo) / g.scale, np.append(ubz, hi) / g.scale
-    lbg = np.concatenate([g.fs.bounds_g[0], np.full(_n_point_rows(g), -np.inf)])
-    ubg = np.concatenate([g.fs.bounds_g[1], np.zeros(_n_point_rows(g))])
-    Gz, _ = g.rows(z, data)
+    Gz, _, X = g.rows(z, data)
+    X, S = _boundary_start(aux, np.asarray(X), g.n_lift)
+    inf = np.full(g.n_lift, np.inf)
+    lbx, ubx = np.concatenate([np.append(lbz, lo) / g.scale, -inf]), np.concatenate([np.append(ubz, hi) / g.scale, inf])
+    zeros = np.zeros(_n_point_rows(g) + g.n_lift)
+    lbg = np.concatenate([g.fs.bounds_g[0], np.full(_n_point_rows(g), -np.inf), zeros[:g.n_lift]])
+    ubg = np.concatenate([g.fs.bounds_g[1], zeros])
     delta = float(np.clip(np.min(-np.asarray(Gz)[g.clear]), lo, hi))
-    x0, lam = np.append(np.clip(z, lbz, ubz), delta) / g.scale, None
+    x0, lam = np.concatenate([np.append(np.clip(z, lbz, ubz), delta) / g.scale, X / S]), None
     best, its, status = None, 0, ""
     for r in range(1, rounds + 1):
-        args = dict(x0=x0, p=np.concatenate([data, eta]), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        args = dict(x0=x0, p=np.concatenate([data, eta, S]), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         if lam is not None:
             args.update(lam_x0=lam[0], lam_g0=lam[1])
         try:
@@ -226,12 +267,12 @@ def grid_epigraph(mm: MaxMin, grid: ControlGrid, guess=None, *, tol: float = 1e-
         its += int(stats.get("iter_count", 0))
         status = stats.get("return_status", "")
         x = np.asarray(sol["x"]).reshape(-1)
-        zr = np.clip(x[:-1] * g.scale[:-1], lbz, ubz)
+        zr = np.clip(x[:lay.n] * g.scale[:-1], lbz, ubz)
         ver = verify(aux, lay, zr, points_per_unit=verify_points, tol=tol)
         achieved = min(-ver.constraints[names[i]].max for i in g.clear) if ver.ok else -np.inf
         hard = hard_violation(ver, mm.names) if ver.ok else np.inf
         ok = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and hard <= tol
-        here = GridEpigraph(zr, float(achieved), float(x[-1] * g.scale[-1]), float(hard), bool(ok), r, its,
+        here = GridEpigraph(zr, float(achieved), float(x[lay.n] * g.scale[-1]), float(hard), bool(ok), r, its,
                             tuple(eta.tolist()), status, g.build_seconds, 0.0)
         if best is None or (here.success, here.delta) > (best.success, best.delta):
             best = here
@@ -242,6 +283,23 @@ def grid_epigraph(mm: MaxMin, grid: ControlGrid, guess=None, *, tol: float = 1e-
             break
         x0, lam = x, (np.asarray(sol["lam_x"]).reshape(-1), np.asarray(sol["lam_g"]).reshape(-1))
     return GridEpigraph(**{**best.__dict__, "rounds": r, "iterations": its, "seconds": time.perf_counter() - t0})
+
+
+def _boundary_start(aux, X: np.ndarray, n_lift: int) -> tuple[np.ndarray, np.ndarray]:
+    """(the boundary states' start, their scales S), each a vector in column order; empty in single
+    shooting.  The start is the single-shooting sweep's (continuity holds), on the straight line from
+    x0 to the target for a state that sweep carries beyond ``shooting.GROWTH`` times its scale; S is
+    the state's largest |X| over the boundaries, at least that scale (as ``ShootingEvaluator``)."""
+    if n_lift == 0:
+        return np.zeros(0), np.zeros(0)
+    x0, target, scale = _scales(aux)
+    p = X.shape[1] + 1
+    with np.errstate(invalid="ignore"):
+        wild = ~np.all(np.isfinite(X) & (np.abs(X) <= GROWTH * scale[:, None]), axis=1)
+    if wild.any():
+        X[wild] = (x0[:, None] + np.outer(target - x0, np.arange(1, p) / p))[wild]
+    S = np.maximum(np.abs(X).max(axis=1), scale)
+    return X.reshape(-1, order="F"), np.repeat(S[:, None], p - 1, axis=1).reshape(-1, order="F")
 
 
 def _n_point_rows(g: _GridNLP) -> int:
@@ -280,7 +338,7 @@ def _margins(g: _GridNLP, ver, names, eta, tol: float, delta: float) -> bool:
 
 def _targets(g: _GridNLP, aux, z, data, ver, tol: float) -> bool:
     """Shift the terminal targets in ``data`` by the RK grid's defect where verify() misses them."""
-    _, xT = g.rows(z, data)
+    _, xT, _ = g.rows(z, data)
     xT = np.asarray(xT).reshape(-1)
     n, moved = aux.n, False
     for j, name in enumerate(g.fs.target_names):

@@ -2,7 +2,8 @@
 
     python benchmarks/make_performance_doc.py [--results benchmarks/results] [--out docs/performance.md]
 
-Reads compare.json, compare_zoo.json, gradient_cost.json, scaling.json, shooting.json, shooting_p100.json and, if present,
+Reads compare.json, compare_zoo.json, gradient_cost.json, scaling.json, shooting.json, shooting_p100.json,
+ipopt_path.json, maxmin_speed.json and, if present,
 discrete_scaling.json (written by benchmarks/discrete_scaling.py).
 """
 
@@ -26,7 +27,7 @@ def _load(results: str, name: str):
 def _machine(doc: dict) -> str:
     m = doc.get("machine", {})
     cpu = m.get("lscpu", {})
-    load = ", ".join(f"{x:.1f}" for x in m.get("load_average", []))
+    load = ", ".join(f"{x:.1f}" for x in m.get("load_average", m.get("load_average_start", [])))
     return (f"{cpu.get('Model name', '?')}, {m.get('cpus', '?')} CPUs ({cpu.get('Hypervisor vendor', 'bare metal')}); "
             f"Python {m.get('python')}, numpy {m.get('numpy')}, scipy {m.get('scipy')}, casadi {m.get('casadi')}; "
             f"load average at start {load}")
@@ -197,6 +198,45 @@ def _shooting_p100(doc: dict) -> list[str]:
                      "--json benchmarks/results/shooting_p100.json")
 
 
+IPOPT_PATH = (("slsqp", "SLSQP"), ("ipopt-exact", "IPOPT, exact Hessian"), ("ipopt-limited-memory", "IPOPT, limited-memory"))
+
+
+def _ipopt_path(doc: dict) -> list[str]:
+    """IPOPT against SLSQP with the default strategy: cells, time ratio and cost gap per problem."""
+    out = ["## IPOPT against SLSQP, default strategy", "",
+           "`python benchmarks/ipopt_path.py --json benchmarks/results/ipopt_path.json`: each cell is one cold "
+           f"`{doc['settings']['call']}` in its own subprocess, stopped after {doc['settings']['limit_seconds']:g} s; "
+           "verified cost (status when not SUCCESS), seconds / NLP iterations. Ratio: IPOPT (exact Hessian) over SLSQP "
+           "seconds; gap: its cost's relative difference to SLSQP's. Machine: " + _machine(doc)
+           + (f"; {doc['settings']['load']}" if doc["settings"].get("load") else "") + ".", "",
+           "| problem | P | " + " | ".join(label for _, label in IPOPT_PATH) + " | ratio | gap |",
+           "|---|---|" + "---|" * (len(IPOPT_PATH) + 2)]
+    met = []
+    for name, entry in doc["problems"].items():
+        rows = entry["rows"]
+        cmp = entry.get("against_slsqp", {}).get("ipopt-exact")
+        cells = " | ".join(_shooting_cell(rows.get(k)) for k, _ in IPOPT_PATH)
+        ratio, gap = ("–", "–") if cmp is None else (f"{cmp['time_ratio']:.2f}", f"{cmp['rel_gap_to_slsqp']:+.1e}")
+        out.append(f"| {name} | {entry['P']} | {cells} | {ratio} | {gap} |")
+        if cmp is not None:
+            met.append(cmp["same_value_1e-6"] and cmp["within_1.5x_time"])
+    out += ["", f"IPOPT with the exact Hessian at SLSQP's value (1e-6 relative) in at most 1.5× its time: {sum(met)} of "
+            f"{len(doc['problems'])} problems.", ""]
+    return out
+
+
+def _maxmin_speed(doc: dict) -> list[str]:
+    out = ["## Maxmin pipelines", "",
+           f"`{doc['command']} --out benchmarks/results/maxmin_speed.json`: each method of `solve_maxmin` with the example's "
+           "own plan and grid, every structure compiled inside the timing. Machine: " + _machine(doc) + ".", "",
+           "| example | method | δ | status | proven bracket | CPU s | wall s |", "|---|---|---|---|---|---|---|"]
+    for r in doc["runs"]:
+        lo, hi = r["bracket"] or (float("nan"), float("nan"))
+        out.append(f"| {r['example']} | {r['method']} | {r['delta']:.10g} | {r['status']} | [{lo:.10g}, {hi:.10g}] | "
+                   f"{r['cpu_seconds']:.1f} | {r['wall_seconds']:.1f} |")
+    return out + [""]
+
+
 def _sweep(doc: dict) -> list[str]:
     out = ["## Sweeps on Dask: 2 workers against 1", "",
            "`python benchmarks/sweep_throughput.py --json benchmarks/results/sweep_throughput.json` (and "
@@ -227,6 +267,7 @@ def main(argv=None) -> None:
              "rerun the commands below and this script to refresh it. Speed is measured here, never asserted in a unit test.", ""]
     for name, fn in (("compare.json", _compare), ("compare_zoo.json", _compare_zoo), ("gradient_cost.json", _gradient), ("scaling.json", _scaling),
                      ("shooting.json", _shooting), ("shooting_p100.json", _shooting_p100),
+                     ("ipopt_path.json", _ipopt_path), ("maxmin_speed.json", _maxmin_speed),
                      ("discrete_scaling.json", _discrete)):
         doc = _load(args.results, name)
         if doc is not None:

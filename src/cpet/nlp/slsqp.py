@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import itertools
 import threading
 import warnings
@@ -62,13 +63,21 @@ def single_blas_thread():
                 _BLAS["restore"], _BLAS["per_thread"] = [], ()
 
 
+@functools.lru_cache(maxsize=1)
+def _blas_libraries() -> tuple:
+    """threadpoolctl's controllers of the loaded BLAS libraries, found once per process (a scan of the
+    loaded libraries takes ~4 ms, and each solve and verify() entered it; the BLAS that SLSQP and
+    verify() call, numpy's and scipy's, are loaded when this module imports scipy.optimize)."""
+    from threadpoolctl import ThreadpoolController
+
+    return tuple(ThreadpoolController().select(user_api="blas").lib_controllers)
+
+
 def _limit_process_wide() -> tuple[list, tuple]:
     """Every loaded BLAS with a process-wide count set to one: returns ((setter, original count), ...)
     to restore, and the libraries whose count is per thread (left to the calling threads)."""
-    from threadpoolctl import ThreadpoolController
-
     restore, per_thread = [], []
-    for lib in ThreadpoolController().select(user_api="blas").lib_controllers:
+    for lib in _blas_libraries():
         if lib.internal_api == "openblas" and getattr(lib, "threading_layer", None) == "openmp":
             per_thread.append(lib)          # threadpoolctl sets it with omp_set_num_threads: per thread
             continue

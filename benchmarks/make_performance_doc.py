@@ -227,7 +227,7 @@ def _ipopt_path(doc: dict) -> list[str]:
 
 def _maxmin_speed(doc: dict) -> list[str]:
     out = ["## Maxmin pipelines", "",
-           f"`{doc['command']} --out benchmarks/results/maxmin_speed.json`: each method of `solve_maxmin` with the example's "
+           f"`{doc['command']}`: each method of `solve_maxmin` with the example's "
            "own plan and grid, every structure compiled inside the timing. Machine: " + _machine(doc) + ".", "",
            "| example | method | δ | status | proven bracket | CPU s | wall s |", "|---|---|---|---|---|---|---|"]
     for r in doc["runs"]:

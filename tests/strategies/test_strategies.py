@@ -258,20 +258,20 @@ def test_least_violation_phase_restores_a_feasible_problem(c):
 
 
 class _NeverConverged(cpet.NLPBackend):
-    """SLSQP whose every solve is reported as stopped at its iteration limit (a solver that reaches the
+    """SLSQP whose every solve is reported as stopped early with ``status`` (a solver that reaches the
     optimum but never meets its own tolerance: IPOPT at δ = 1e9 on bryson-denham)."""
 
     name = "slsqp"
 
-    def __init__(self):
+    def __init__(self, status=cpet.NLPStatus.MAX_ITER):
         from cpet.nlp.slsqp import SLSQP
 
-        self.inner = SLSQP()
+        self.inner, self.status = SLSQP(), status
 
     def solve(self, nlp, callback=None):
         from dataclasses import replace
 
-        return replace(self.inner.solve(nlp), status=cpet.NLPStatus.MAX_ITER, message="iteration limit (test)")
+        return replace(self.inner.solve(nlp), status=self.status, message=f"{self.status.value} (test)")
 
 
 class _PatientExactPenalty(ExactPenalty):
@@ -293,6 +293,21 @@ def test_a_resume_without_progress_is_not_resumed_again(strategy):
     assert sol.outer[-1].objective == pytest.approx(sol.outer[-2].objective, rel=1e-9)
     assert sol.status is Status.FEASIBLE and ("did not converge" in sol.message or "iteration limit" in sol.message)
     assert sol.cost == pytest.approx(1.0, rel=1e-6)   # ∫ (0 + 1) dt = 1 at u ≡ 1, by hand
+
+
+@pytest.mark.parametrize("strategy", [cpet.Pointwise(max_retries=5), _PatientExactPenalty()], ids=["pointwise", "exact-penalty"])
+def test_a_solve_stopped_at_the_acceptable_level_is_not_resumed(strategy):
+    """The problem above with every solve 'converged to the acceptable tolerance only' (IPOPT's
+    Solved_To_Acceptable_Level): the verified point is kept FEASIBLE and never resumed
+    (``strategies.base.worth_resuming``)."""
+    pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0, control_bounds=(-1, 1),
+                 running_cost=lambda t, x, u, p: (u[0] - 1) ** 2 + 1,
+                 path=[PathConstraint("ahead", lambda t, x, u, p: 0.5 * t - x[0])])
+    sol = solve(pb, ControlGrid(p=4, time_scaling=False), strategy=strategy,
+                nlp=_NeverConverged(cpet.NLPStatus.ACCEPTABLE), starts="single")
+    assert [step.action.value for step in sol.outer] == ["retry"]
+    assert sol.status is Status.FEASIBLE and "acceptable tolerance" in sol.message, sol.message
+    assert sol.cost == pytest.approx(1.0, rel=1e-6)   # by hand, as above
 
 
 def test_stalled_resume_compares_objective_and_violation():

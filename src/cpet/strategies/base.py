@@ -35,7 +35,7 @@ from ..records import Action, OuterStep
 from ..solution import Status
 from ..verification import Verification
 
-__all__ = ["Strategy", "Context", "Outcome", "judge", "classify", "number", "budget", "stalled_resume"]
+__all__ = ["Strategy", "Context", "Outcome", "judge", "classify", "number", "budget", "stalled_resume", "worth_resuming"]
 
 #: A resumed NLP solve that moved its objective by at most this (relative) without lowering the
 #: violation made no progress, and resuming it again repeats the same stall: IPOPT at δ = 1e9 on
@@ -183,6 +183,15 @@ def judge(res: NLPResult, ver: Verification, tol: float) -> tuple[Status, str]:
     if res.status is NLPStatus.MAX_ITER:
         return Status.MAX_ITER, res.message
     return Status.NLP_FAILED, res.message
+
+
+def worth_resuming(resumed: tuple | None, res: NLPResult, ver: Verification) -> bool:
+    """Whether an NLP solve that stopped early (``res``) is worth resuming from where it stopped: not
+    when it stopped at the solver's acceptable level (IPOPT: its looser tolerances held for 15
+    iterations in a row without its own being met, a stall; resumed from there, bryson-denham's exact
+    penalty at δ = 1e9 ran 1000 iterations and moved the objective by 1e-12 relative), nor when it
+    was itself a resume that made no progress (``stalled_resume``)."""
+    return res.status is not NLPStatus.ACCEPTABLE and not stalled_resume(resumed, res, ver)
 
 
 def stalled_resume(resumed: tuple | None, res: NLPResult, ver: Verification) -> bool:

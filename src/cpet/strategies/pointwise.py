@@ -13,7 +13,8 @@ verify() (the dense DOP853 re-simulation on the user's own functions):
 * verified feasible and converged: done (SUCCESS); a margin wider than the gap it covers is
   first lowered once and the NLP solved again (``Margins.relax``);
 * feasible after an early NLP stop: the iterate is kept (FEASIBLE) and the NLP resumed, up to
-  ``max_retries`` times in a row, unless a resumed solve made no progress (``stalled_resume``);
+  ``max_retries`` times in a row while that is worth it (``worth_resuming``: not after a stop at the
+  solver's acceptable level, nor after a resume that made no progress);
 * violated: a terminal target missed by the RK grid's own discretization error shifts the
   NLP's targets (``defect``); a violation between stage points raises η_i by 1.5× the gap
   (``Margins.raise_for``) and the NLP is solved again from the last point; an NLP that stopped
@@ -43,7 +44,7 @@ import numpy as np
 from ..errors import OptionsError
 from ..records import Action
 from ..solution import Status
-from .base import Context, Outcome, Strategy, budget, classify, judge, number, stalled_resume, step_record, stopped
+from .base import Context, Outcome, Strategy, budget, classify, judge, number, step_record, stopped, worth_resuming
 from .defect import corrected_targets
 from .direct import base_functionals
 from .margins import Margins
@@ -111,7 +112,7 @@ class Pointwise(Strategy):
             if action is Action.STOP:
                 return stopped(res, ver, w, best, ctx.tol)
             z = res.z
-            resume = retries < self.max_retries and not stalled_resume(resumed, res, ver)
+            resume = retries < self.max_retries and worth_resuming(resumed, res, ver)
             retries, resumed = (retries + 1, (res.f, ver.max_violation)) if resume else (0, None)
             if action in (Action.ACCEPT, Action.RETRY):
                 best = (res.z, w, *judge(res, ver, ctx.tol))

@@ -152,6 +152,25 @@ def test_polish_does_not_run_when_the_best_start_succeeded():
     assert scaled.success and [s.label for s in scaled.starts] == ["cold", "equal", "warm"]
 
 
+@pytest.mark.parametrize("status, backend_, repeats", [
+    (NLPStatus.ACCEPTABLE, "ipopt", True), (NLPStatus.FAILED, "ipopt", True), (NLPStatus.MAX_ITER, "ipopt", False),
+    (NLPStatus.ACCEPTABLE, "ipopt-limited-memory", False), (NLPStatus.ACCEPTABLE, "ipopt-lifted", True),
+    (NLPStatus.MAX_ITER, "slsqp", False)])
+def test_polish_is_skipped_where_it_would_repeat_the_start(status, backend_, repeats):
+    """The polish brings IPOPT with the exact Hessian and a 3000-iteration limit: after a start that ran on
+    exactly that solver and stopped other than at its iteration limit it would repeat that stop."""
+    from types import SimpleNamespace
+
+    from cpet.nlp import IPOPT, SLSQP
+    from cpet.shooting import MultipleShooting
+    from cpet.starts import _polish_repeats
+
+    backends = {"ipopt": IPOPT(), "ipopt-limited-memory": IPOPT(hessian="limited-memory"),
+                "ipopt-lifted": MultipleShooting(IPOPT()), "slsqp": SLSQP()}
+    start = SimpleNamespace(z=np.zeros(21), outer=(SimpleNamespace(nlp_status=status),))
+    assert _polish_repeats(backends[backend_], start) is repeats
+
+
 def test_polish_leaves_a_start_whose_outer_budget_ended_after_converged_solves():
     """Algorithm 5.1 as printed, three outer steps: every NLP converged, the point verifies, Step 4 has not
     exited — FEASIBLE because of the outer budget, not the NLP, so no polish start runs."""

@@ -23,7 +23,8 @@ rest: nothing moves whatever θ is).  The pipeline guards against both:
   Hessian converges from there in about 600 iterations.  A FEASIBLE start whose outer loop ended
   otherwise (its budget spent after converged solves, or after failed solves at violated points
   with an earlier converged iterate kept: Algorithm 5.1 as printed on the crane at p = 10, where
-  IPOPT ran 3000 iterations on each outer step) is not polished.  It never runs when the best start is SUCCESS,
+  IPOPT ran 3000 iterations on each outer step) is not polished, nor one that ran on IPOPT with the
+  exact Hessian already and stopped other than at its iteration limit (``_polish_repeats``).  It never runs when the best start is SUCCESS,
   so it cannot change a converged answer; its result competes with the other starts under the
   rule below.
 
@@ -214,7 +215,7 @@ def _polish(run, done, grid, strat, backend_) -> list:
     stalled, else nothing: the strategy's warm() run from that Solution on its own grid with
     ``_polish_backend``."""
     best = _chosen(done)
-    if best.status is not Status.FEASIBLE or not _stalled(best):
+    if best.status is not Status.FEASIBLE or not _stalled(best) or _polish_repeats(backend_, best):
         return []
     origin = next(label or "single" for label, sol in done if sol is best)
     label, sol = run("polish", best, strategy=strat.warm(), on=best.grid if best.grid is not None else grid,
@@ -234,6 +235,22 @@ def _stalled(sol: Solution) -> bool:
         return False
     last = sol.outer[-1]
     return last.nlp_status in STALLED and last.violation <= _tol(sol)
+
+
+def _polish_repeats(backend_, sol: Solution) -> bool:
+    """The start already ran on what the polish would bring: IPOPT with the exact Hessian, and its last
+    NLP solve stopped other than at its iteration limit (at IPOPT's acceptable level, or failed), which
+    the polish's larger limit would not change.  Measured on bryson-denham with nlp="ipopt": such a
+    polish ran 34 s and moved the cost by 3e-14."""
+    from .nlp import IPOPT
+    from .shooting import MultipleShooting
+
+    lifted = isinstance(backend_, MultipleShooting)
+    inner = backend_.inner if lifted else backend_
+    if not isinstance(inner, IPOPT):
+        return False
+    exact = inner.hessian_for(sol.z.size, dense=not (lifted and backend_.when == "always")) == "exact"
+    return exact and sol.outer[-1].nlp_status is not NLPStatus.MAX_ITER
 
 
 def _interrupted(done) -> bool:

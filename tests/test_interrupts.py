@@ -208,12 +208,12 @@ def test_ctrl_c_inside_verify_ends_the_run(tmp_path):
     assert "STATUS INTERRUPTED" in stdout, stdout + stderr[-2000:]
 
 
-@pytest.mark.parametrize("example, delay", [("robot-one-obstacle", 0.5), ("robot-one-obstacle", 3.0), ("abort-landing", 0.5)])
+@pytest.mark.parametrize("example, delay", [("robot-one-obstacle", 0.5), ("robot-one-obstacle", 2.0), ("abort-landing", 0.5)])
 def test_ctrl_c_in_a_maxmin_reproduction_exits_1_and_saves(tmp_path, example, delay):
     out = tmp_path / "out"
     proc = _start(_cli("reproduce", example, "--out", str(out)), tmp_path)
     _wait_for(proc, "NLP")
-    time.sleep(delay)                                # the maxmin pipeline is under way (each example takes > 10 s)
+    time.sleep(delay)                                # under way: robot-one-obstacle's pipeline takes ~4 s, abort-landing's minutes
     seconds, stdout, stderr = _interrupt(proc)
     assert proc.returncode == 1, stderr
     assert seconds < DEADLINE, f"{seconds:.2f} s"

@@ -197,8 +197,8 @@ def _epigraph_first(mm, grid, plan, nlp, kw, runs: list, kept) -> MaxminRun | No
         t0 = time.process_time()
         try:
             g = grid_epigraph(mm, grid, guess, tol=plan.tol)
-        except KeyboardInterrupt:      # a Solution to keep: the bisection from this start, INTERRUPTED at once
-            kept("bisection", bisection(mm, grid, plan.strategy(), nlp, guess=guess, **kw))
+        except KeyboardInterrupt:
+            _keep_interrupted(mm, grid, plan, nlp, kw, kept, guess)
             raise
         runs.append({"guess": label, "epigraph": g.delta, "epigraph_status": "SUCCESS" if g.success else "FAILED",
                      "epigraph_violation": g.hard, "epigraph_ipopt": g.ipopt, "epigraph_iterations": g.iterations,
@@ -212,7 +212,11 @@ def _epigraph_first(mm, grid, plan, nlp, kw, runs: list, kept) -> MaxminRun | No
     if plan.epigraph_refine > 1:          # the best control again on a finer RK grid: its points lie closer
         t0 = time.process_time()
         fine = replace(grid, steps=plan.epigraph_refine * grid.steps)
-        g2 = grid_epigraph(mm, fine, g.z, tol=plan.tol, warm=True)
+        try:
+            g2 = grid_epigraph(mm, fine, g.z, tol=plan.tol, warm=True)
+        except KeyboardInterrupt:
+            _keep_interrupted(mm, grid, plan, nlp, kw, kept, g.z)
+            raise
         extra = {"epigraph_refined": g2.delta, "epigraph_refined_status": "SUCCESS" if g2.success else "FAILED",
                  "epigraph_refined_cpu": time.process_time() - t0}
         if g2.success and g2.delta > g.delta:
@@ -224,3 +228,9 @@ def _epigraph_first(mm, grid, plan, nlp, kw, runs: list, kept) -> MaxminRun | No
     if not b.success:
         return None
     return MaxminRun(b, tuple(runs), g, g, {"bisection_starts": float(b.cost), **extra}, method="epigraph-first")
+
+
+def _keep_interrupted(mm, grid, plan, nlp, kw, kept, guess) -> None:
+    """A Ctrl-C inside a grid epigraph, which returns no Solution: the bisection from ``guess`` (a start,
+    or the best epigraph control so far), INTERRUPTED at once, is the Solution kept and saved."""
+    kept("bisection", bisection(mm, grid, plan.strategy(), nlp, guess=guess, **kw))

@@ -24,9 +24,9 @@ rest: nothing moves whatever θ is).  The pipeline guards against both:
   otherwise (its budget spent after converged solves, or after failed solves at violated points
   with an earlier converged iterate kept: Algorithm 5.1 as printed on the crane at p = 10, where
   IPOPT ran 3000 iterations on each outer step) is not polished, nor one that ran on IPOPT with the
-  exact Hessian already and stopped other than at its iteration limit (``_polish_repeats``).  It never runs when the best start is SUCCESS,
-  so it cannot change a converged answer; its result competes with the other starts under the
-  rule below.
+  exact Hessian already and stopped other than at its iteration limit (``_polish_repeats``).  It
+  never runs when the best start is SUCCESS, so it cannot change a converged answer; its result
+  competes with the other starts under the rule below.
 
 The Solution returned is the start with the lowest verified cost (a FEASIBLE start, whose NLP
 did not converge, only when it beats every SUCCESS by more than ``FEASIBLE_GAIN``); every start is recorded in ``Solution.starts`` and its outer steps carry its label.

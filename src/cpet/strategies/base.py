@@ -35,7 +35,8 @@ from ..records import Action, OuterStep
 from ..solution import Status
 from ..verification import Verification
 
-__all__ = ["Strategy", "Context", "Outcome", "judge", "classify", "number", "budget", "stalled_resume", "worth_resuming"]
+__all__ = ["Strategy", "Context", "Outcome", "judge", "classify", "number", "budget", "stalled_resume",
+           "worth_resuming"]
 
 #: A resumed NLP solve that moved its objective by at most this (relative) without lowering the
 #: violation made no progress, and resuming it again repeats the same stall: IPOPT at δ = 1e9 on

@@ -8,7 +8,7 @@ import pytest
 from cpet import ControlGrid, OptionsError, PathConstraint, Problem, solve, zoo
 from cpet.evaluate import Evaluator
 from cpet.nlp import IPOPT, SLSQP
-from cpet.nlp.base import NLPResult, NLPStatus
+from cpet.nlp.base import NLP, NLPResult, NLPStatus
 from cpet.nlp.ipopt import _derivatives, _status
 from cpet.solution import Status
 from cpet.strategies import Direct, ExactPenalty
@@ -124,3 +124,16 @@ def test_the_default_hessian_is_exact_on_small_nlps_and_limited_memory_on_large_
     assert IPOPT().hessian_for(EXACT_MAX_NZ) == "exact" and IPOPT().hessian_for(EXACT_MAX_NZ + 1) == "limited-memory"
     assert IPOPT(hessian="exact").hessian_for(10_000) == "exact"
     assert IPOPT(hessian="limited-memory").hessian_for(5) == "limited-memory"
+
+
+@pytest.mark.parametrize("hessian, exact", [("exact", True), ("limited-memory", False)])
+def test_a_result_says_whether_newton_steps_on_the_exact_hessian_produced_it(hessian, exact):
+    """The flag the strategies read before resuming an acceptable stop (``strategies.base.worth_resuming``);
+    the log-barrier optimum is analytic (log_barrier docstring), 1e-6 relative."""
+    sol = solve(log_barrier(), ControlGrid(p=1, time_scaling=False), nlp=IPOPT(hessian=hessian), starts="single")
+    assert sol.cost == pytest.approx(LOG_BARRIER_OPTIMUM, rel=1e-6)
+    ev = Evaluator(Direct().functionals(ControlGrid(p=1, time_scaling=False).layout(log_barrier())))
+    lb, ub = ev.fs.bounds_g
+    res = IPOPT(hessian=hessian).solve(NLP(ev, np.zeros(0), np.array([0.0]), np.array([-5.0]), np.array([5.0]), lb, ub))
+    assert res.exact_hessian is exact and res.status is NLPStatus.CONVERGED
+    assert SLSQP().solve(NLP(ev, np.zeros(0), np.array([0.0]), np.array([-5.0]), np.array([5.0]), lb, ub)).exact_hessian is False

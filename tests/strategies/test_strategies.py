@@ -263,15 +263,16 @@ class _NeverConverged(cpet.NLPBackend):
 
     name = "slsqp"
 
-    def __init__(self, status=cpet.NLPStatus.MAX_ITER):
+    def __init__(self, status=cpet.NLPStatus.MAX_ITER, exact_hessian=False):
         from cpet.nlp.slsqp import SLSQP
 
-        self.inner, self.status = SLSQP(), status
+        self.inner, self.status, self.exact_hessian = SLSQP(), status, exact_hessian
 
     def solve(self, nlp, callback=None):
         from dataclasses import replace
 
-        return replace(self.inner.solve(nlp), status=self.status, message=f"{self.status.value} (test)")
+        return replace(self.inner.solve(nlp), status=self.status, message=f"{self.status.value} (test)",
+                       exact_hessian=self.exact_hessian)
 
 
 class _PatientExactPenalty(ExactPenalty):
@@ -296,16 +297,19 @@ def test_a_resume_without_progress_is_not_resumed_again(strategy):
 
 
 @pytest.mark.parametrize("strategy", [cpet.Pointwise(max_retries=5), _PatientExactPenalty()], ids=["pointwise", "exact-penalty"])
-def test_a_solve_stopped_at_the_acceptable_level_is_not_resumed(strategy):
+@pytest.mark.parametrize("exact_hessian", [True, False])
+def test_a_newton_solve_stopped_at_the_acceptable_level_is_not_resumed(strategy, exact_hessian):
     """The problem above with every solve 'converged to the acceptable tolerance only' (IPOPT's
-    Solved_To_Acceptable_Level): the verified point is kept FEASIBLE and never resumed
+    Solved_To_Acceptable_Level): with the exact Hessian the verified point is kept FEASIBLE and never
+    resumed; a quasi-Newton solve is resumed, until a resume makes no progress
     (``strategies.base.worth_resuming``)."""
     pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0, control_bounds=(-1, 1),
                  running_cost=lambda t, x, u, p: (u[0] - 1) ** 2 + 1,
                  path=[PathConstraint("ahead", lambda t, x, u, p: 0.5 * t - x[0])])
     sol = solve(pb, ControlGrid(p=4, time_scaling=False), strategy=strategy,
-                nlp=_NeverConverged(cpet.NLPStatus.ACCEPTABLE), starts="single")
-    assert [step.action.value for step in sol.outer] == ["retry"]
+                nlp=_NeverConverged(cpet.NLPStatus.ACCEPTABLE, exact_hessian), starts="single")
+    actions = [step.action.value for step in sol.outer]
+    assert actions == ["retry"] if exact_hessian else (set(actions) == {"retry"} and 2 <= len(actions) <= 3), actions
     assert sol.status is Status.FEASIBLE and "acceptable tolerance" in sol.message, sol.message
     assert sol.cost == pytest.approx(1.0, rel=1e-6)   # by hand, as above
 

@@ -91,6 +91,7 @@ class NLPResult:
     lam_z: np.ndarray | None = None   # multipliers at z of the bounds on z (None: the backend has none)
     lam_g: np.ndarray | None = None   # multipliers at z of the constraints
     lam_lifted: tuple | None = None   # a formulation's own multipliers (``cpet.shooting``: continuity rows)
+    exact_hessian: bool = False       # Newton steps on the exact Hessian: a resume from z repeats them
 
     @property
     def success(self) -> bool:

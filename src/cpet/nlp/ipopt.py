@@ -140,7 +140,9 @@ class IPOPT(NLPBackend):
         nj = int(stats.get("n_call_nlp_grad_f", it))
         lam_z = np.asarray(sol["lam_x"]).reshape(-1) / D
         lam_g = np.asarray(sol["lam_g"]).reshape(-1)
-        return NLPResult(z, float(F[0]), _status(ret, F), f"IPOPT: {ret}", it, nf, nj, lam_z, lam_g)
+        exact = self.hessian_for(ev.function.size1_in(0), getattr(ev, "dense_hessian", True)) == "exact"
+        return NLPResult(z, float(F[0]), _status(ret, F), f"IPOPT: {ret}", it, nf, nj, lam_z, lam_g,
+                         exact_hessian=exact)
 
 
 def _derivatives(ev, exact: bool) -> tuple[dict, dict]:

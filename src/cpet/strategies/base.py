@@ -188,11 +188,14 @@ def judge(res: NLPResult, ver: Verification, tol: float) -> tuple[Status, str]:
 
 def worth_resuming(resumed: tuple | None, res: NLPResult, ver: Verification) -> bool:
     """Whether an NLP solve that stopped early (``res``) is worth resuming from where it stopped: not
-    when it stopped at the solver's acceptable level (IPOPT: its looser tolerances held for 15
-    iterations in a row without its own being met, a stall; resumed from there, bryson-denham's exact
-    penalty at δ = 1e9 ran 1000 iterations and moved the objective by 1e-12 relative), nor when it
-    was itself a resume that made no progress (``stalled_resume``)."""
-    return res.status is not NLPStatus.ACCEPTABLE and not stalled_resume(resumed, res, ver)
+    when Newton steps on the exact Hessian stopped at the solver's acceptable level (IPOPT: its looser
+    tolerances held for 15 iterations in a row without its own being met; resumed from there on
+    bryson-denham's exact penalty at δ = 1e9 it ran 1000 iterations and moved the objective by 1e-12
+    relative), nor when it was itself a resume that made no progress (``stalled_resume``).  A
+    quasi-Newton solve (SLSQP, IPOPT's limited-memory Hessian) restarts its model when resumed and
+    is resumed after an acceptable stop too."""
+    repeats = res.status is NLPStatus.ACCEPTABLE and res.exact_hessian
+    return not repeats and not stalled_resume(resumed, res, ver)
 
 
 def stalled_resume(resumed: tuple | None, res: NLPResult, ver: Verification) -> bool:

@@ -152,13 +152,15 @@ def test_polish_does_not_run_when_the_best_start_succeeded():
     assert scaled.success and [s.label for s in scaled.starts] == ["cold", "equal", "warm"]
 
 
-@pytest.mark.parametrize("status, backend_, repeats", [
-    (NLPStatus.ACCEPTABLE, "ipopt", True), (NLPStatus.FAILED, "ipopt", True), (NLPStatus.MAX_ITER, "ipopt", False),
-    (NLPStatus.ACCEPTABLE, "ipopt-limited-memory", False), (NLPStatus.ACCEPTABLE, "ipopt-lifted", True),
-    (NLPStatus.MAX_ITER, "slsqp", False)])
-def test_polish_is_skipped_where_it_would_repeat_the_start(status, backend_, repeats):
+@pytest.mark.parametrize("status, nit, backend_, repeats", [
+    (NLPStatus.ACCEPTABLE, 40, "ipopt", True), (NLPStatus.FAILED, 40, "ipopt", True),
+    (NLPStatus.MAX_ITER, 1000, "ipopt", False), (NLPStatus.MAX_ITER, 100, "ipopt", True),
+    (NLPStatus.ACCEPTABLE, 40, "ipopt-limited-memory", False), (NLPStatus.ACCEPTABLE, 40, "ipopt-lifted", True),
+    (NLPStatus.MAX_ITER, 2000, "slsqp", False)])
+def test_polish_is_skipped_where_it_would_repeat_the_start(status, nit, backend_, repeats):
     """The polish brings IPOPT with the exact Hessian and a 3000-iteration limit: after a start that ran on
-    exactly that solver and stopped other than at its iteration limit it would repeat that stop."""
+    exactly that solver and stopped other than at IPOPT's own limit (1000; 100 is a resume's cap) it
+    would repeat that stop."""
     from types import SimpleNamespace
 
     from cpet.nlp import IPOPT, SLSQP
@@ -167,7 +169,7 @@ def test_polish_is_skipped_where_it_would_repeat_the_start(status, backend_, rep
 
     backends = {"ipopt": IPOPT(), "ipopt-limited-memory": IPOPT(hessian="limited-memory"),
                 "ipopt-lifted": MultipleShooting(IPOPT()), "slsqp": SLSQP()}
-    start = SimpleNamespace(z=np.zeros(21), outer=(SimpleNamespace(nlp_status=status),))
+    start = SimpleNamespace(z=np.zeros(21), outer=(SimpleNamespace(nlp_status=status, nit=nit),))
     assert _polish_repeats(backends[backend_], start) is repeats
 
 

@@ -272,7 +272,8 @@ class MultipleShooting(NLPBackend):
             lam_z0, lam_g0 = np.concatenate([lam_z0, lz]), np.concatenate([lam_g0, lg])
         lifted = NLP(ev, nlp.w, zeta0, np.concatenate([nlp.lbz, -inf]), np.concatenate([nlp.ubz, inf]),
                      np.concatenate([nlp.lbg, np.zeros(ev.n_lift)]), np.concatenate([nlp.ubg, np.zeros(ev.n_lift)]),
-                     scale=ev.typical(zeta0, nlp.typical()), data=nlp.data, lam_z0=lam_z0, lam_g0=lam_g0)
+                     scale=ev.typical(zeta0, nlp.typical()), data=nlp.data, lam_z0=lam_z0, lam_g0=lam_g0,
+                     maxiter=nlp.maxiter)
         res = self.inner.solve(lifted, callback)
         nz, m = ev.n_z, nlp.lbg.size
         z = np.clip(res.z[:nz], nlp.lbz, nlp.ubz)

@@ -61,7 +61,7 @@ class SolveContext:
     def steps(self) -> tuple:
         return tuple(self._steps)
 
-    def solve_nlp(self, w, z0, *, lbz=None, ubz=None, data=None, evaluator=None):
+    def solve_nlp(self, w, z0, *, lbz=None, ubz=None, data=None, evaluator=None, maxiter=None):
         interrupts.check()
         ev = self.evaluator if evaluator is None else evaluator
         lbg, ubg = ev.fs.bounds_g
@@ -69,7 +69,8 @@ class SolveContext:
         lam_z0, lam_g0, lam_lifted0 = self._multipliers(ev, z0)
         nlp = NLP(ev, np.asarray(w, dtype=float), z0,
                   self.lbz if lbz is None else lbz, self.ubz if ubz is None else ubz, lbg, ubg,
-                  scale=self.scale, data=data, lam_z0=lam_z0, lam_g0=lam_g0, lam_lifted0=lam_lifted0)
+                  scale=self.scale, data=data, lam_z0=lam_z0, lam_g0=lam_g0, lam_lifted0=lam_lifted0,
+                  maxiter=maxiter)
         res = self.backend.solve(nlp)
         self.nit += res.nit
         self._last = (ev, res) if res.lam_z is not None and res.lam_g is not None else None

@@ -239,9 +239,10 @@ def _stalled(sol: Solution) -> bool:
 
 def _polish_repeats(backend_, sol: Solution) -> bool:
     """The start already ran on what the polish would bring: IPOPT with the exact Hessian, and its last
-    NLP solve stopped other than at its iteration limit (at IPOPT's acceptable level, or failed), which
-    the polish's larger limit would not change.  Measured on bryson-denham with nlp="ipopt": such a
-    polish ran 34 s and moved the cost by 3e-14."""
+    NLP solve stopped other than at IPOPT's own iteration limit (at its acceptable level, failed, or at
+    a resume's smaller cap, ``strategies.base.resume_maxiter``), which the polish's larger limit would
+    not change.  Measured on bryson-denham with nlp="ipopt": such a polish ran 34 s and moved the
+    cost by 3e-14."""
     from .nlp import IPOPT
     from .shooting import MultipleShooting
 
@@ -250,7 +251,8 @@ def _polish_repeats(backend_, sol: Solution) -> bool:
     if not isinstance(inner, IPOPT):
         return False
     exact = inner.hessian_for(sol.z.size, dense=not (lifted and backend_.when == "always")) == "exact"
-    return exact and sol.outer[-1].nlp_status is not NLPStatus.MAX_ITER
+    last = sol.outer[-1]
+    return exact and not (last.nlp_status is NLPStatus.MAX_ITER and last.nit >= inner.maxiter)
 
 
 def _interrupted(done) -> bool:

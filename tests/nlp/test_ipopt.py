@@ -137,3 +137,18 @@ def test_a_result_says_whether_newton_steps_on_the_exact_hessian_produced_it(hes
     res = IPOPT(hessian=hessian).solve(NLP(ev, np.zeros(0), np.array([0.0]), np.array([-5.0]), np.array([5.0]), lb, ub))
     assert res.exact_hessian is exact and res.status is NLPStatus.CONVERGED
     assert SLSQP().solve(NLP(ev, np.zeros(0), np.array([0.0]), np.array([-5.0]), np.array([5.0]), lb, ub)).exact_hessian is False
+
+
+@pytest.mark.parametrize("backend_", [IPOPT(), SLSQP()], ids=["ipopt", "slsqp"])
+def test_an_nlp_caps_the_backends_iteration_limit(backend_):
+    """NLP.maxiter (a resume's budget): one iteration allowed, one taken, not converged from u = 0; the
+    backend's own limit applies without it (the log-barrier optimum, analytic, 1e-6 relative)."""
+    from dataclasses import replace
+
+    ev = Evaluator(Direct().functionals(ControlGrid(p=1, time_scaling=False).layout(log_barrier())))
+    lb, ub = ev.fs.bounds_g
+    nlp = NLP(ev, np.zeros(0), np.array([0.0]), np.array([-5.0]), np.array([5.0]), lb, ub)
+    capped = backend_.solve(replace(nlp, maxiter=1))
+    assert capped.nit <= 1 and capped.status is NLPStatus.MAX_ITER
+    full = backend_.solve(nlp)
+    assert full.status is NLPStatus.CONVERGED and full.f == pytest.approx(LOG_BARRIER_OPTIMUM, rel=1e-6)

@@ -266,11 +266,12 @@ class _NeverConverged(cpet.NLPBackend):
     def __init__(self, status=cpet.NLPStatus.MAX_ITER, exact_hessian=False):
         from cpet.nlp.slsqp import SLSQP
 
-        self.inner, self.status, self.exact_hessian = SLSQP(), status, exact_hessian
+        self.inner, self.status, self.exact_hessian, self.caps = SLSQP(), status, exact_hessian, []
 
     def solve(self, nlp, callback=None):
         from dataclasses import replace
 
+        self.caps.append(nlp.maxiter)
         return replace(self.inner.solve(nlp), status=self.status, message=f"{self.status.value} (test)",
                        exact_hessian=self.exact_hessian)
 
@@ -298,18 +299,22 @@ def test_a_resume_without_progress_is_not_resumed_again(strategy):
 
 @pytest.mark.parametrize("strategy", [cpet.Pointwise(max_retries=5), _PatientExactPenalty()], ids=["pointwise", "exact-penalty"])
 @pytest.mark.parametrize("exact_hessian", [True, False])
-def test_a_newton_solve_stopped_at_the_acceptable_level_is_not_resumed(strategy, exact_hessian):
+def test_a_newton_solve_stopped_at_the_acceptable_level_is_resumed_on_a_capped_budget(strategy, exact_hessian):
     """The problem above with every solve 'converged to the acceptable tolerance only' (IPOPT's
-    Solved_To_Acceptable_Level): with the exact Hessian the verified point is kept FEASIBLE and never
-    resumed; a quasi-Newton solve is resumed, until a resume makes no progress
-    (``strategies.base.worth_resuming``)."""
+    Solved_To_Acceptable_Level): after Newton steps on the exact Hessian the resume gets
+    ACCEPTABLE_RESUME_MAXITER iterations, a quasi-Newton solve's resume the backend's own limit
+    (``strategies.base.resume_maxiter``); either ends FEASIBLE at the resume that made no progress."""
+    from cpet.strategies.base import ACCEPTABLE_RESUME_MAXITER
+
     pb = Problem(states=["x"], controls=["u"], dynamics=lambda t, x, u, p: [u[0]], x0=[0.0], T=1.0, control_bounds=(-1, 1),
                  running_cost=lambda t, x, u, p: (u[0] - 1) ** 2 + 1,
                  path=[PathConstraint("ahead", lambda t, x, u, p: 0.5 * t - x[0])])
-    sol = solve(pb, ControlGrid(p=4, time_scaling=False), strategy=strategy,
-                nlp=_NeverConverged(cpet.NLPStatus.ACCEPTABLE, exact_hessian), starts="single")
+    backend_ = _NeverConverged(cpet.NLPStatus.ACCEPTABLE, exact_hessian)
+    sol = solve(pb, ControlGrid(p=4, time_scaling=False), strategy=strategy, nlp=backend_, starts="single")
     actions = [step.action.value for step in sol.outer]
-    assert actions == ["retry"] if exact_hessian else (set(actions) == {"retry"} and 2 <= len(actions) <= 3), actions
+    assert set(actions) == {"retry"} and 2 <= len(actions) <= 3, actions
+    cap = ACCEPTABLE_RESUME_MAXITER if exact_hessian else None
+    assert backend_.caps == [None] + [cap] * (len(actions) - 1)
     assert sol.status is Status.FEASIBLE and "acceptable tolerance" in sol.message, sol.message
     assert sol.cost == pytest.approx(1.0, rel=1e-6)   # by hand, as above
 

@@ -56,6 +56,11 @@ class NLP:
     lam_z0: np.ndarray | None = None  # multipliers of the bounds on z at z0 (a warm start); None: cold
     lam_g0: np.ndarray | None = None  # multipliers of the constraints at z0
     lam_lifted0: tuple | None = None  # a formulation's own multipliers at z0 (``cpet.shooting``); None: cold
+    maxiter: int | None = None        # an iteration cap below the backend's own (a resume's budget); None: none
+
+    def iterations(self, own: int) -> int:
+        """The iteration limit of this solve for a backend whose own limit is ``own``."""
+        return own if self.maxiter is None else min(own, int(self.maxiter))
 
     def typical(self) -> np.ndarray:
         """The typical magnitude of each z entry (variable scaling; ones when not given)."""

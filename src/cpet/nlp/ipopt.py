@@ -91,13 +91,13 @@ class IPOPT(NLPBackend):
             return "exact" if n_z <= EXACT_MAX_NZ or not dense else "limited-memory"
         return self.hessian
 
-    def _solver(self, ev, warm: bool):
+    def _solver(self, ev, warm: bool, maxiter: int):
         hessian = self.hessian_for(ev.function.size1_in(0), getattr(ev, "dense_hessian", True))
-        key = (ev.key, self.tol, self.maxiter, hessian, warm)
+        key = (ev.key, self.tol, maxiter, hessian, warm)
         if key not in _SOLVERS:
             nlp, derivatives = _derivatives(ev, hessian == "exact")
             opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "show_eval_warnings": False,
-                    "ipopt.tol": self.tol, "ipopt.max_iter": self.maxiter,
+                    "ipopt.tol": self.tol, "ipopt.max_iter": maxiter,
                     "ipopt.hessian_approximation": hessian, **derivatives}
             if warm:
                 opts.update({f"ipopt.{k}": v for k, v in WARM.items()})
@@ -114,7 +114,7 @@ class IPOPT(NLPBackend):
         ev = nlp.evaluator
         D = nlp.typical()
         warm = self.warm_start and nlp.lam_z0 is not None and nlp.lam_g0 is not None
-        solver, stop = self._solver(ev, warm)
+        solver, stop = self._solver(ev, warm, nlp.iterations(self.maxiter))
         data = ev.data if nlp.data is None else nlp.data
         par = np.concatenate([data, nlp.w, D])
         z0 = np.clip(np.asarray(nlp.z0, dtype=float), nlp.lbz, nlp.ubz)

@@ -232,7 +232,7 @@ class SLSQP(NLPBackend):
                 warnings.simplefilter("ignore", RuntimeWarning)
                 res = minimize(lambda c: G(c)[0][0] * scale, z0 / D, jac=lambda c: G(c)[1][0] * scale * D,
                                method="SLSQP", bounds=bounds, constraints=cons, callback=on_iter,
-                               options={"ftol": self.ftol, "maxiter": self.maxiter})
+                               options={"ftol": self.ftol, "maxiter": nlp.iterations(self.maxiter)})
         except KeyboardInterrupt:
             return best.result(NLPStatus.INTERRUPTED, "interrupted by the user (KeyboardInterrupt)", counts["nit"], ev), False
         except NumericalFailure as exc:

@@ -36,12 +36,17 @@ from ..solution import Status
 from ..verification import Verification
 
 __all__ = ["Strategy", "Context", "Outcome", "judge", "classify", "number", "budget", "stalled_resume",
-           "worth_resuming"]
+           "worth_resuming", "resume_maxiter"]
 
 #: A resumed NLP solve that moved its objective by at most this (relative) without lowering the
 #: violation made no progress, and resuming it again repeats the same stall: IPOPT at δ = 1e9 on
 #: the zoo's bryson-denham ran 1000 iterations and changed the objective by 1e-12 relative.
 RESUME_PROGRESS = 1e-9
+#: The iteration budget of a resume after IPOPT with the exact Hessian stopped at its acceptable level
+#: (its looser tolerances met for 15 iterations in a row, its own not): such a resume converged in
+#: 6 iterations on the zoo's van-der-pol-state (time-scaled, exact penalty) and made no progress in
+#: 1000 on bryson-denham at δ = 1e9.
+ACCEPTABLE_RESUME_MAXITER = 100
 
 
 class Context(Protocol):
@@ -61,8 +66,9 @@ class Context(Protocol):
     data: np.ndarray
     tol: float
 
-    def solve_nlp(self, w, z0, *, lbz=None, ubz=None, data=None, evaluator=None) -> NLPResult:
-        """One NLP solve of the strategy's functionals (or of ``evaluator``'s) with numbers w from z0."""
+    def solve_nlp(self, w, z0, *, lbz=None, ubz=None, data=None, evaluator=None, maxiter=None) -> NLPResult:
+        """One NLP solve of the strategy's functionals (or of ``evaluator``'s) with numbers w from z0;
+        ``maxiter`` caps the backend's iteration limit for this solve (None: its own)."""
 
     def verify(self, z) -> Verification:
         """verify() of decision vector z; with the screened inner check (``cpet.screen``, the default) a z
@@ -188,14 +194,15 @@ def judge(res: NLPResult, ver: Verification, tol: float) -> tuple[Status, str]:
 
 def worth_resuming(resumed: tuple | None, res: NLPResult, ver: Verification) -> bool:
     """Whether an NLP solve that stopped early (``res``) is worth resuming from where it stopped: not
-    when Newton steps on the exact Hessian stopped at the solver's acceptable level (IPOPT: its looser
-    tolerances held for 15 iterations in a row without its own being met; resumed from there on
-    bryson-denham's exact penalty at δ = 1e9 it ran 1000 iterations and moved the objective by 1e-12
-    relative), nor when it was itself a resume that made no progress (``stalled_resume``).  A
-    quasi-Newton solve (SLSQP, IPOPT's limited-memory Hessian) restarts its model when resumed and
-    is resumed after an acceptable stop too."""
-    repeats = res.status is NLPStatus.ACCEPTABLE and res.exact_hessian
-    return not repeats and not stalled_resume(resumed, res, ver)
+    when it was itself a resume that made no progress (``stalled_resume``)."""
+    return not stalled_resume(resumed, res, ver)
+
+
+def resume_maxiter(res: NLPResult) -> int | None:
+    """The iteration cap of the resume of ``res``: ``ACCEPTABLE_RESUME_MAXITER`` after Newton steps on
+    the exact Hessian stopped at the solver's acceptable level, else None (the backend's own limit;
+    a quasi-Newton solve, SLSQP or IPOPT's limited-memory Hessian, restarts its model when resumed)."""
+    return ACCEPTABLE_RESUME_MAXITER if res.status is NLPStatus.ACCEPTABLE and res.exact_hessian else None
 
 
 def stalled_resume(resumed: tuple | None, res: NLPResult, ver: Verification) -> bool:

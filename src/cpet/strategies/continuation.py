@@ -3,9 +3,9 @@
 One NLP solve per outer step, each judged by verify():
 
 * converged and verified feasible (ACCEPT), or feasible after an early NLP stop (RETRY,
-  solved again up to ``max_retries`` times while that is worth it, ``base.worth_resuming``: not
-  after a stop at the solver's acceptable level, nor after a resume that made no progress): the
-  iterate is kept; a margin wider than the
+  solved again up to ``max_retries`` times unless a resume made no progress,
+  ``base.worth_resuming``; after a Newton solve's acceptable stop with a capped budget,
+  ``base.resume_maxiter``): the iterate is kept; a margin wider than the
   gap it covers is lowered once (``Margins.relax``), else the strategy ``refine``s its
   parameters (ε ← ε/10) or ends;
 * violated: a terminal error that is the RK grid's own discretization error shifts the
@@ -31,7 +31,7 @@ from ..nlp.base import NLPResult
 from ..records import Action
 from ..solution import Status
 from ..verification import Verification
-from .base import Context, Outcome, Strategy, classify, step_record, stopped, worth_resuming
+from .base import Context, Outcome, Strategy, classify, resume_maxiter, step_record, stopped, worth_resuming
 from .defect import corrected_targets
 from .least_violation import least_violation, least_violation_evaluator
 from .margins import Margins
@@ -54,6 +54,7 @@ class ContinuationState:
     seen_feasible: bool = False         # some step verified feasible: no least-violation phase
     retries: int = 0
     resumed: tuple | None = None        # (objective, max violation) of the solve a retry resumes
+    resume_cap: int | None = None       # the iteration cap of that retry (``base.resume_maxiter``)
     lv_converged: bool = False          # the least-violation phase ran and its NLP converged
     lv_evaluator: object = field(default=None, repr=False)
 
@@ -112,7 +113,7 @@ class ContinuationStrategy(Strategy):
                     break
                 continue
             state.z = self.adjust_start(state, state.z)
-            res = ctx.solve_nlp(w, state.z, data=state.data)
+            res = ctx.solve_nlp(w, state.z, data=state.data, maxiter=state.resume_cap)
             ver = ctx.verify(res.z)
             action = classify(ctx, res, ver)
             ctx.record(step_record(ctx, self.values(state, res), res, ver, action))
@@ -128,9 +129,9 @@ class ContinuationStrategy(Strategy):
         state.seen_feasible = state.seen_feasible or action in (Action.ACCEPT, Action.RETRY)
         if action is Action.RETRY and state.retries < self.max_retries and worth_resuming(state.resumed, res, ver):
             state.retries += 1
-            state.resumed = (res.f, ver.max_violation)
+            state.resumed, state.resume_cap = (res.f, ver.max_violation), resume_maxiter(res)
             return True
-        state.retries, state.resumed = 0, None
+        state.retries, state.resumed, state.resume_cap = 0, None, None
         if action is Action.VIOLATED:
             state.least = _less(state.least, res.z, w, ver)
             if not res.success:           # two failed NLP solves in a row, the violation not cut by 10 %

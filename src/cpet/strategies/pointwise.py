@@ -13,8 +13,8 @@ verify() (the dense DOP853 re-simulation on the user's own functions):
 * verified feasible and converged: done (SUCCESS); a margin wider than the gap it covers is
   first lowered once and the NLP solved again (``Margins.relax``);
 * feasible after an early NLP stop: the iterate is kept (FEASIBLE) and the NLP resumed, up to
-  ``max_retries`` times in a row while that is worth it (``worth_resuming``: not after a stop at the
-  solver's acceptable level, nor after a resume that made no progress);
+  ``max_retries`` times in a row unless a resume made no progress (``worth_resuming``; after a
+  Newton solve's acceptable stop with a capped budget, ``resume_maxiter``);
 * violated: a terminal target missed by the RK grid's own discretization error shifts the
   NLP's targets (``defect``); a violation between stage points raises η_i by 1.5× the gap
   (``Margins.raise_for``) and the NLP is solved again from the last point; an NLP that stopped
@@ -44,7 +44,8 @@ import numpy as np
 from ..errors import OptionsError
 from ..records import Action
 from ..solution import Status
-from .base import Context, Outcome, Strategy, budget, classify, judge, number, step_record, stopped, worth_resuming
+from .base import (Context, Outcome, Strategy, budget, classify, judge, number, resume_maxiter, step_record, stopped,
+                   worth_resuming)
 from .defect import corrected_targets
 from .direct import base_functionals
 from .margins import Margins
@@ -101,11 +102,11 @@ class Pointwise(Strategy):
         margins = Margins.of(ctx.problem, self.margin_offset(ctx.problem))
         margins.eta[:] = self.margin0
         data, z = np.array(ctx.data, dtype=float), ctx.z0
-        best, retries, resumed = None, 0, None
+        best, retries, resumed, cap = None, 0, None, None
         res = ver = w = None
         for _ in range(self.max_outer):
             w = margins.eta.copy()
-            res = ctx.solve_nlp(w, z, data=data)
+            res = ctx.solve_nlp(w, z, data=data, maxiter=cap)
             ver = ctx.verify(res.z)
             action = classify(ctx, res, ver)
             ctx.record(step_record(ctx, {"margin": margins.largest}, res, ver, action))
@@ -114,19 +115,20 @@ class Pointwise(Strategy):
             z = res.z
             resume = retries < self.max_retries and worth_resuming(resumed, res, ver)
             retries, resumed = (retries + 1, (res.f, ver.max_violation)) if resume else (0, None)
+            cap = resume_maxiter(res) if resume else None
             if action in (Action.ACCEPT, Action.RETRY):
                 best = (res.z, w, *judge(res, ver, ctx.tol))
                 ctx.keep(res.z, w, ver)
                 if action is Action.RETRY and resume:
                     continue
-                retries, resumed = 0, None
+                retries, resumed, cap = 0, None, None
                 if margins.relax(ctx, ver):
                     continue
                 return Outcome(*best)
             shifted = corrected_targets(ctx, res.z, w, data, ver)
             if shifted is not None or margins.raise_for(ctx, res.z, w, data, ver):
                 data = data if shifted is None else shifted
-                retries, resumed = 0, None
+                retries, resumed, cap = 0, None, None
             elif res.success or not resume:
                 break
         return self._final(ctx, res, ver, w, best, margins)

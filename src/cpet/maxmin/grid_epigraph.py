@@ -232,7 +232,8 @@ def grid_epigraph(mm: MaxMin, grid: ControlGrid, guess=None, *, tol: float = 1e-
     "multiple-shooting" (boundary states lifted, module docstring) or "single-shooting".
     """
     if formulation not in FORMULATIONS:
-        raise OptionsError(f"grid_epigraph: formulation {formulation!r}; use one of {FORMULATIONS}.")
+        raise OptionsError(f"grid_epigraph: formulation got {formulation!r}; use one of {FORMULATIONS} "
+                           "(multiple shooting, the default, lifts the interval-boundary states).")
     t0 = time.perf_counter()
     aux = mm.auxiliary()
     layout0 = grid.layout(aux)

@@ -33,6 +33,12 @@ def _machine(doc: dict) -> str:
             f"load average at start {load}")
 
 
+def _machine_and_load(doc: dict) -> str:
+    """ "Machine: …" with the load the run recorded in its settings."""
+    load = doc["settings"].get("load")
+    return "Machine: " + _machine(doc) + (f"; {load}" if load else "") + "."
+
+
 def _compare(doc: dict) -> list[str]:
     out = ["## cpet against CasADi + IPOPT collocation", "",
            f"`python benchmarks/compare_casadi.py --json benchmarks/results/compare.json` — median of {doc['runs']} cold runs, "
@@ -173,8 +179,7 @@ def _shooting(doc: dict, title: str = "Single and multiple shooting",
            "`solve(problem, ControlGrid(p=P, time_scaling=TS), strategy, nlp=..., formulation=..., starts='single')` "
            f"in its own subprocess, stopped after {doc['settings']['limit_seconds']:g} s (MS: multiple shooting); "
            "verified cost (status when not SUCCESS), seconds / NLP iterations. Last column: IPOPT multiple over "
-           "single shooting seconds where both succeed at the same cost. Machine: " + _machine(doc)
-           + (f"; {doc['settings']['load']}" if doc["settings"].get("load") else "") + ".", "",
+           "single shooting seconds where both succeed at the same cost. " + _machine_and_load(doc), "",
            "| problem | P | strategy | grid | " + " | ".join(label for _, label in shown) + " | IPOPT MS / single |",
            "|---|---|---|---|" + "---|" * (len(shown) + 1)]
     ratios: dict = {}
@@ -207,8 +212,7 @@ def _ipopt_path(doc: dict) -> list[str]:
            "`python benchmarks/ipopt_path.py --json benchmarks/results/ipopt_path.json`: each cell is one cold "
            f"`{doc['settings']['call']}` in its own subprocess, stopped after {doc['settings']['limit_seconds']:g} s; "
            "verified cost (status when not SUCCESS), seconds / NLP iterations. Ratio: IPOPT (exact Hessian) over SLSQP "
-           "seconds; gap: its cost's relative difference to SLSQP's. Machine: " + _machine(doc)
-           + (f"; {doc['settings']['load']}" if doc["settings"].get("load") else "") + ".", "",
+           "seconds; gap: its cost's relative difference to SLSQP's. " + _machine_and_load(doc), "",
            "| problem | P | " + " | ".join(label for _, label in IPOPT_PATH) + " | ratio | gap |",
            "|---|---|" + "---|" * (len(IPOPT_PATH) + 2)]
     met = []

@@ -128,7 +128,7 @@ def test_the_default_hessian_is_exact_on_small_nlps_and_limited_memory_on_large_
 
 @pytest.mark.parametrize("hessian, exact", [("exact", True), ("limited-memory", False)])
 def test_a_result_says_whether_newton_steps_on_the_exact_hessian_produced_it(hessian, exact):
-    """The flag the strategies read before resuming an acceptable stop (``strategies.base.worth_resuming``);
+    """The flag the strategies read before resuming an acceptable stop (``strategies.base.resume_maxiter``);
     the log-barrier optimum is analytic (log_barrier docstring), 1e-6 relative."""
     sol = solve(log_barrier(), ControlGrid(p=1, time_scaling=False), nlp=IPOPT(hessian=hessian), starts="single")
     assert sol.cost == pytest.approx(LOG_BARRIER_OPTIMUM, rel=1e-6)

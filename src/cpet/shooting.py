@@ -39,7 +39,8 @@ from .evaluate import _pointwise_function, _step_function
 from .integrate import tableau
 from .nlp.base import NLP, NLPBackend, NLPResult, NLPStatus, fixed_result, locate_nonfinite
 
-__all__ = ["MultipleShooting", "ShootingEvaluator", "FORMULATIONS", "WHEN", "formulated"]
+__all__ = ["MultipleShooting", "ShootingEvaluator", "FORMULATIONS", "WHEN", "formulated", "boundary_start",
+           "boundary_scales", "start_times"]
 
 FORMULATIONS = ("auto", "single-shooting", "multiple-shooting")
 """``solve(formulation=...)``: "auto" (``formulated``'s rule), or either one for every NLP of the solve."""
@@ -69,7 +70,7 @@ def _lifted_functions(fs) -> dict:
     z, X = zeta[: lay.n], ca.reshape(zeta[lay.n:], n, p - 1)
     x0, T_fixed, targets = data[:n], data[n], data[n + 1:]
     S, Sk, Sk1, TH, params, e = _interval_columns(lay, z, T_fixed)
-    t_start = ca.mtimes(TH, ca.DM(np.triu(np.ones((p, p)), 1))) / p          # t_k = Σ_{j<k} θ_j / p
+    t_start = start_times(TH, p)
     starts = ca.vertcat(ca.horzcat(x0, X), t_start, ca.MX.zeros(nq, p))
     out = interval.map("intervals", "serial", p, [4, 5, 6], [])(starts, Sk, Sk1, TH, params, w, e)
     ends = out if pw_f is None else out[0]
@@ -152,20 +153,39 @@ class ShootingEvaluator:
         instead: an unstable sweep is what multiple shooting need not follow."""
         Y, _ = self.base._sweep(np.asarray(z, dtype=float), _w(w, self.fs.n_w), self._data(data))
         grid, n = self.layout.grid, self.problem.n
-        X = np.array(Y[:n, grid.steps:grid.steps * grid.p:grid.steps])   # x at s = k/p, k = 1 … p−1
-        x0, target, scale = _scales(self.problem)
-        with np.errstate(invalid="ignore"):
-            wild = ~np.all(np.isfinite(X) & (np.abs(X) <= GROWTH * scale[:, None]), axis=1)
-        if wild.any():
-            X[wild] = (x0[:, None] + np.outer(target - x0, np.arange(1, grid.p) / grid.p))[wild]
+        X = boundary_start(self.problem, Y[:n, grid.steps:grid.steps * grid.p:grid.steps])   # s = k/p, k = 1 … p−1
         return np.concatenate([z, X.reshape(-1, order="F")])
 
     def typical(self, zeta, D) -> np.ndarray:
         """Typical magnitudes of ζ: D for z; for each boundary state the largest |X| of its state
         over the boundaries, at least the state's scale (``_scales``)."""
-        X = np.abs(np.asarray(zeta[self.n_z:]).reshape(self.problem.n, -1, order="F"))
-        mag = np.maximum(X.max(axis=1, initial=0.0), _scales(self.problem)[2])
-        return np.concatenate([np.asarray(D, dtype=float), np.tile(mag, X.shape[1])])
+        X = np.asarray(zeta[self.n_z:]).reshape(self.problem.n, -1, order="F")
+        return np.concatenate([np.asarray(D, dtype=float), np.tile(boundary_scales(self.problem, X), X.shape[1])])
+
+
+def boundary_start(problem, X) -> np.ndarray:
+    """The boundary states X (n × (p − 1)) of a single-shooting sweep as a start of the lifted NLP: a
+    state that the sweep carries beyond ``GROWTH`` times its scale (``_scales``), or to NaN, on the
+    straight line from x0 to its terminal target (x0 without one) instead."""
+    X = np.array(X, dtype=float)
+    x0, target, scale = _scales(problem)
+    with np.errstate(invalid="ignore"):
+        wild = ~np.all(np.isfinite(X) & (np.abs(X) <= GROWTH * scale[:, None]), axis=1)
+    if wild.any():
+        p = X.shape[1] + 1
+        X[wild] = (x0[:, None] + np.outer(target - x0, np.arange(1, p) / p))[wild]
+    return X
+
+
+def boundary_scales(problem, X) -> np.ndarray:
+    """Each state's typical magnitude over the boundary states X (n × (p − 1)): its largest |X|, at least
+    the state's scale (``_scales``)."""
+    return np.maximum(np.abs(np.asarray(X, dtype=float)).max(axis=1, initial=0.0), _scales(problem)[2])
+
+
+def start_times(theta, p: int):
+    """t_k = Σ_{j<k} θ_j / p, k = 0 … p − 1, of a 1 × p row θ (MX): where each interval starts."""
+    return ca.mtimes(theta, ca.DM(np.triu(np.ones((p, p)), 1))) / p
 
 
 def _scales(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -306,8 +326,8 @@ def formulated(backend_: NLPBackend, formulation: str, strategy=None, grid=None)
     """
     if not isinstance(formulation, str) or formulation not in FORMULATIONS:
         raise OptionsError(f"formulation: got {formulation!r}; use one of {FORMULATIONS} ('auto': multiple shooting "
-                           "for direct and pointwise solves on IPOPT with equal intervals and for an NLP that single "
-                           "shooting cannot start, single shooting otherwise).")
+                           "for pointwise solves on IPOPT with equal intervals and for an NLP that single shooting "
+                           "cannot start, single shooting otherwise).")
     if isinstance(backend_, MultipleShooting):
         if formulation == "single-shooting":
             raise OptionsError("formulation: 'single-shooting' with a MultipleShooting backend; give the inner backend "

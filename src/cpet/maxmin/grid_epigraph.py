@@ -37,7 +37,7 @@ from ..grid import ControlGrid
 from ..guess import initial_z
 from ..integrate import tableau
 from ..nlp.ipopt import _StopOnCtrlC
-from ..shooting import GROWTH, _scales
+from ..shooting import boundary_scales, boundary_start, start_times
 from ..strategies.direct import base_functionals
 from ..verify import verify
 from .problem import MaxMin, clearance_indices
@@ -171,8 +171,7 @@ class _Parts:
         """(path values, y(T), continuity residuals [n × (p − 1)]) with interval k started from the
         boundary state X_k (X_0 = x0) at t_k = Σ_{j<k} θ_j / p, its integrals from 0 and summed."""
         Vk, n, nq = self.V(z, data), self.n, self.ny - self.n - 1
-        theta = Vk[2 * self.layout.problem.r, :]
-        t_k = ca.mtimes(theta, ca.DM(np.triu(np.ones((self.p, self.p)), 1))) / self.p
+        t_k = start_times(Vk[2 * self.layout.problem.r, :], self.p)
         starts = ca.vertcat(ca.horzcat(data[:n], X), t_k, ca.MX.zeros(nq, self.p))
         g, ends = [], []
         for k in range(self.p):
@@ -288,19 +287,12 @@ def grid_epigraph(mm: MaxMin, grid: ControlGrid, guess=None, *, tol: float = 1e-
 
 def _boundary_start(aux, X: np.ndarray, n_lift: int) -> tuple[np.ndarray, np.ndarray]:
     """(the boundary states' start, their scales S), each a vector in column order; empty in single
-    shooting.  The start is the single-shooting sweep's (continuity holds), on the straight line from
-    x0 to the target for a state that sweep carries beyond ``shooting.GROWTH`` times its scale; S is
-    the state's largest |X| over the boundaries, at least that scale (as ``ShootingEvaluator``)."""
+    shooting: as the lifted NLP of ``cpet.shooting`` starts and scales them (``boundary_start``,
+    ``boundary_scales``) from the single-shooting sweep."""
     if n_lift == 0:
         return np.zeros(0), np.zeros(0)
-    x0, target, scale = _scales(aux)
-    p = X.shape[1] + 1
-    with np.errstate(invalid="ignore"):
-        wild = ~np.all(np.isfinite(X) & (np.abs(X) <= GROWTH * scale[:, None]), axis=1)
-    if wild.any():
-        X[wild] = (x0[:, None] + np.outer(target - x0, np.arange(1, p) / p))[wild]
-    S = np.maximum(np.abs(X).max(axis=1), scale)
-    return X.reshape(-1, order="F"), np.repeat(S[:, None], p - 1, axis=1).reshape(-1, order="F")
+    X = boundary_start(aux, X)
+    return X.reshape(-1, order="F"), np.tile(boundary_scales(aux, X), X.shape[1])
 
 
 def _n_point_rows(g: _GridNLP) -> int:

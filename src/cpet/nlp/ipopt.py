@@ -91,8 +91,7 @@ class IPOPT(NLPBackend):
             return "exact" if n_z <= EXACT_MAX_NZ or not dense else "limited-memory"
         return self.hessian
 
-    def _solver(self, ev, warm: bool, maxiter: int):
-        hessian = self.hessian_for(ev.function.size1_in(0), getattr(ev, "dense_hessian", True))
+    def _solver(self, ev, warm: bool, maxiter: int, hessian: str):
         key = (ev.key, self.tol, maxiter, hessian, warm)
         if key not in _SOLVERS:
             nlp, derivatives = _derivatives(ev, hessian == "exact")
@@ -114,7 +113,8 @@ class IPOPT(NLPBackend):
         ev = nlp.evaluator
         D = nlp.typical()
         warm = self.warm_start and nlp.lam_z0 is not None and nlp.lam_g0 is not None
-        solver, stop = self._solver(ev, warm, nlp.iterations(self.maxiter))
+        hessian = self.hessian_for(ev.function.size1_in(0), getattr(ev, "dense_hessian", True))
+        solver, stop = self._solver(ev, warm, nlp.iterations(self.maxiter), hessian)
         data = ev.data if nlp.data is None else nlp.data
         par = np.concatenate([data, nlp.w, D])
         z0 = np.clip(np.asarray(nlp.z0, dtype=float), nlp.lbz, nlp.ubz)
@@ -140,9 +140,8 @@ class IPOPT(NLPBackend):
         nj = int(stats.get("n_call_nlp_grad_f", it))
         lam_z = np.asarray(sol["lam_x"]).reshape(-1) / D
         lam_g = np.asarray(sol["lam_g"]).reshape(-1)
-        exact = self.hessian_for(ev.function.size1_in(0), getattr(ev, "dense_hessian", True)) == "exact"
         return NLPResult(z, float(F[0]), _status(ret, F), f"IPOPT: {ret}", it, nf, nj, lam_z, lam_g,
-                         exact_hessian=exact)
+                         exact_hessian=hessian == "exact")
 
 
 def _derivatives(ev, exact: bool) -> tuple[dict, dict]:

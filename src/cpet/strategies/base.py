@@ -36,7 +36,7 @@ from ..solution import Status
 from ..verification import Verification
 
 __all__ = ["Strategy", "Context", "Outcome", "judge", "classify", "number", "budget", "stalled_resume",
-           "worth_resuming", "resume_maxiter"]
+           "resume_maxiter"]
 
 #: A resumed NLP solve that moved its objective by at most this (relative) without lowering the
 #: violation made no progress, and resuming it again repeats the same stall: IPOPT at δ = 1e9 on
@@ -190,12 +190,6 @@ def judge(res: NLPResult, ver: Verification, tol: float) -> tuple[Status, str]:
     if res.status is NLPStatus.MAX_ITER:
         return Status.MAX_ITER, res.message
     return Status.NLP_FAILED, res.message
-
-
-def worth_resuming(resumed: tuple | None, res: NLPResult, ver: Verification) -> bool:
-    """Whether an NLP solve that stopped early (``res``) is worth resuming from where it stopped: not
-    when it was itself a resume that made no progress (``stalled_resume``)."""
-    return not stalled_resume(resumed, res, ver)
 
 
 def resume_maxiter(res: NLPResult) -> int | None:

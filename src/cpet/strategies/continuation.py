@@ -4,7 +4,7 @@ One NLP solve per outer step, each judged by verify():
 
 * converged and verified feasible (ACCEPT), or feasible after an early NLP stop (RETRY,
   solved again up to ``max_retries`` times unless a resume made no progress,
-  ``base.worth_resuming``; after a Newton solve's acceptable stop with a capped budget,
+  ``base.stalled_resume``; after a Newton solve's acceptable stop with a capped budget,
   ``base.resume_maxiter``): the iterate is kept; a margin wider than the
   gap it covers is lowered once (``Margins.relax``), else the strategy ``refine``s its
   parameters (ε ← ε/10) or ends;
@@ -31,7 +31,7 @@ from ..nlp.base import NLPResult
 from ..records import Action
 from ..solution import Status
 from ..verification import Verification
-from .base import Context, Outcome, Strategy, classify, resume_maxiter, step_record, stopped, worth_resuming
+from .base import Context, Outcome, Strategy, classify, resume_maxiter, stalled_resume, step_record, stopped
 from .defect import corrected_targets
 from .least_violation import least_violation, least_violation_evaluator
 from .margins import Margins
@@ -127,7 +127,7 @@ class ContinuationStrategy(Strategy):
     def _after(self, ctx, state, res, ver, w, action) -> bool:
         """Update the state after a solve; False ends the loop."""
         state.seen_feasible = state.seen_feasible or action in (Action.ACCEPT, Action.RETRY)
-        if action is Action.RETRY and state.retries < self.max_retries and worth_resuming(state.resumed, res, ver):
+        if action is Action.RETRY and state.retries < self.max_retries and not stalled_resume(state.resumed, res, ver):
             state.retries += 1
             state.resumed, state.resume_cap = (res.f, ver.max_violation), resume_maxiter(res)
             return True

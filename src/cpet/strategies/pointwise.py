@@ -13,7 +13,7 @@ verify() (the dense DOP853 re-simulation on the user's own functions):
 * verified feasible and converged: done (SUCCESS); a margin wider than the gap it covers is
   first lowered once and the NLP solved again (``Margins.relax``);
 * feasible after an early NLP stop: the iterate is kept (FEASIBLE) and the NLP resumed, up to
-  ``max_retries`` times in a row unless a resume made no progress (``worth_resuming``; after a
+  ``max_retries`` times in a row unless a resume made no progress (``stalled_resume``; after a
   Newton solve's acceptable stop with a capped budget, ``resume_maxiter``);
 * violated: a terminal target missed by the RK grid's own discretization error shifts the
   NLP's targets (``defect``); a violation between stage points raises η_i by 1.5× the gap
@@ -44,8 +44,8 @@ import numpy as np
 from ..errors import OptionsError
 from ..records import Action
 from ..solution import Status
-from .base import (Context, Outcome, Strategy, budget, classify, judge, number, resume_maxiter, step_record, stopped,
-                   worth_resuming)
+from .base import (Context, Outcome, Strategy, budget, classify, judge, number, resume_maxiter, stalled_resume,
+                   step_record, stopped)
 from .defect import corrected_targets
 from .direct import base_functionals
 from .margins import Margins
@@ -113,7 +113,7 @@ class Pointwise(Strategy):
             if action is Action.STOP:
                 return stopped(res, ver, w, best, ctx.tol)
             z = res.z
-            resume = retries < self.max_retries and worth_resuming(resumed, res, ver)
+            resume = retries < self.max_retries and not stalled_resume(resumed, res, ver)
             retries, resumed = (retries + 1, (res.f, ver.max_violation)) if resume else (0, None)
             cap = resume_maxiter(res) if resume else None
             if action in (Action.ACCEPT, Action.RETRY):

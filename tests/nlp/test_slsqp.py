@@ -65,3 +65,14 @@ def test_slsqp_settings_are_checked(kw, match):
 
     with pytest.raises(OptionsError, match=match):
         SLSQP(**kw)
+
+
+def test_restarts_share_the_iteration_limit():
+    """The way from z0 = −5 to z = 1 in boxes of radius 0.1·2^k takes several re-centred restarts
+    (13 iterations in all); with maxiter = 4 they end together at 4 iterations, MAX_ITER, instead
+    of 4 iterations each."""
+    res = SLSQP(objective_scale=1.0, maxiter=4).solve(nlp())
+    assert res.status is NLPStatus.MAX_ITER, res.message
+    assert res.nit <= 4
+    unlimited = SLSQP(objective_scale=1.0).solve(nlp())
+    assert unlimited.success and unlimited.nit > 4                  # the limit, not the problem, stopped it

@@ -139,7 +139,11 @@ class SLSQP(NLPBackend):
         from the best iterate inside the box |z − z_best| ≤ radius·(typical z), up to
         ``restarts`` times: the radius shrinks tenfold after a further failure, and while a
         solution ends on the box's edge the box is re-centred there with twice the radius
-        (a step bound, as in a trust-region SQP).  0 restarts reports the failure at once.
+        (a step bound, as in a trust-region SQP).  The restarts share the solve's ``maxiter``:
+        once it is spent the solve ends MAX_ITER, on the step bound or not, and the outer loop
+        and the start pipeline's polish take it from there (the zoo's hypersensitive at p = 50,
+        time-scaled: re-centred runs of 2000 iterations each had made one solve 8189
+        iterations long).  0 restarts reports the failure at once.
     """
 
     name = "slsqp"
@@ -177,14 +181,18 @@ class SLSQP(NLPBackend):
         if res.status is not NLPStatus.NUMERICAL or at_start or self.restarts == 0:
             return res
         failure, radius, nit, D = res.message, self.radius, res.nit, nlp.typical()
+        budget = nlp.iterations(self.maxiter)
         for _ in range(self.restarts):
+            if nit >= budget:              # the restarts share the solve's iteration limit
+                res = replace(res, status=NLPStatus.MAX_ITER, message="Iteration limit reached")
+                break
             lo, hi = np.maximum(nlp.lbz, res.z - radius * D), np.minimum(nlp.ubz, res.z + radius * D)
-            res, _ = self._solve_once(replace(nlp, z0=res.z, lbz=lo, ubz=hi), callback)
+            res, _ = self._solve_once(replace(nlp, z0=res.z, lbz=lo, ubz=hi, maxiter=budget - nit), callback)
             nit += res.nit
             if res.status is NLPStatus.NUMERICAL:
                 radius *= 0.1
                 continue
-            if res.status is NLPStatus.INTERRUPTED or not _on_step_bound(res.z, lo, hi, nlp, D):
+            if res.status in (NLPStatus.INTERRUPTED, NLPStatus.MAX_ITER) or not _on_step_bound(res.z, lo, hi, nlp, D):
                 break
             res, radius = replace(res, status=NLPStatus.FAILED), 2 * radius  # stopped by the step bound: re-centre
         return replace(res, nit=nit, message=f"{res.message} (restarted with a step bound after: {failure})")

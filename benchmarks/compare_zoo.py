@@ -1,6 +1,6 @@
 """cpet against CasADi + IPOPT collocation on every problem of the zoo, side by side in one run.
 
-For each zoo problem, at the zoo's P, three rows run alternately ``--runs`` times (median
+For each zoo problem, at the zoo's P, four rows run alternately ``--runs`` times (median
 reported), every run cold (cpet's structure cache cleared, CasADi's NLP rebuilt):
 
 * ``cpet equal``   ``solve(problem, ControlGrid(p=P, time_scaling=False))``: P equal
@@ -12,7 +12,14 @@ reported), every run cold (cpet's structure cache cleared, CasADi's NLP rebuilt)
   Hessian, on the coarsest mesh whose re-simulated control passes at 1e-6: n_sub = 1, 2, 4, …
   elements per control interval, the first whose DOP853 re-simulation
   (``zoo_reference.resimulate``) has path violation and terminal error ≤ 1e-6 (the mesh
-  search itself is not timed).
+  search itself is not timed);
+* ``casadi time-scaled`` the same statement on cpet's default parameterization: the P
+  interval durations are decisions (≥ 0, summing to T), and the three ordered starts of
+  cpet's pipeline run — the time-scaled NLP from the first guess, the equal-interval NLP,
+  the time-scaled NLP warm from the equal-interval solution — each on its own coarsest
+  passing mesh; the lowest re-simulated cost among the passing starts is kept, and the time
+  is the three solves' sum (``run_casadi_ts``).  ``ratio_default_ts`` compares the default
+  solve with this row: the same parameterization and the same starts.
 
 Times are wall seconds of the whole call: cpet's build + solve + verify(); CasADi's
 transcription + ``nlpsol`` + solve (its re-simulation, which cpet's verify() corresponds to,
@@ -66,13 +73,69 @@ def run_casadi(name: str, n_sub: int) -> dict:
             "nit": res["iterations"], "n_sub": n_sub}
 
 
-def coarsest_mesh(name: str) -> tuple[int, list]:
+def _casadi_start(spec, n_sub: int, guess: dict, time_scaled: bool) -> dict:
+    """One collocation solve, timed (transcription + nlpsol + solve), and its re-simulation (not timed)."""
+    start = time.perf_counter()
+    res = zr.solve_once(spec, spec.P, n_sub, guess, time_scaled=time_scaled)
+    wall = time.perf_counter() - start
+    check = zr.resimulate(spec, res["U"], res["T"], res["p"], res["d"] if time_scaled else None)
+    passed = res["status"] in PASSING and max(check["max_violation"], check["terminal_error"]) <= PASS_TOL
+    return {"seconds": wall, "objective": check["resimulated_cost"], "passed": passed, "status": res["status"],
+            "max_violation": max(check["max_violation"], check["terminal_error"]), "nit": res["iterations"],
+            "guess": res["guess"]}
+
+
+def run_casadi_ts(name: str, meshes: dict) -> dict:
+    """CasADi on cpet's default parameterization with cpet's three ordered starts (``cpet.starts``):
+    the time-scaled collocation NLP (interval durations free) from the first guess, the equal-interval
+    NLP from it, and the time-scaled NLP warm from the equal-interval solution, each on its own
+    coarsest passing mesh (``ts_meshes``); the lowest re-simulated cost among the starts that pass at
+    PASS_TOL is kept, and the time is that of all three."""
+    spec = zr.SPECS[name]
+    first = zr.first_guess(spec, spec.P)
+    cold = _casadi_start(spec, meshes["cold"], first, True)
+    equal = _casadi_start(spec, meshes["equal"], first, False)
+    warm = _casadi_start(spec, meshes["warm"], equal["guess"], True)
+    starts = {"cold": cold, "equal": equal, "warm": warm}
+    passing = {label: r for label, r in starts.items() if r["passed"]}
+    label = min(passing, key=lambda lab: passing[lab]["objective"]) if passing else "warm"
+    best = starts[label]
+    return {"seconds": sum(r["seconds"] for r in starts.values()), "objective": best["objective"],
+            "max_violation": best["max_violation"], "status": best["status"] if passing else "no start passed",
+            "nit": sum(r["nit"] for r in starts.values()), "n_sub": meshes, "chosen": label,
+            "starts": {lab: {k: r[k] for k in ("seconds", "objective", "max_violation", "status", "nit")}
+                       for lab, r in starts.items()}}
+
+
+def ts_meshes(name: str) -> dict:
+    """Each start's coarsest passing mesh (n_sub = 1, 2, 4, …, as ``coarsest_mesh``); the warm start
+    from the equal-interval solution on that start's own mesh."""
+    spec = zr.SPECS[name]
+    first = zr.first_guess(spec, spec.P)
+
+    def search(guess, time_scaled):
+        n_sub = 1
+        while True:
+            r = _casadi_start(spec, n_sub, guess, time_scaled)
+            if r["passed"] or 2 * n_sub > N_SUB_MAX:
+                return n_sub, r
+            n_sub *= 2
+
+    (n_cold, _), (n_equal, equal) = search(first, True), search(first, False)
+    n_warm, _ = search(equal["guess"], True)
+    return {"cold": n_cold, "equal": n_equal, "warm": n_warm}
+
+
+PASSING = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def coarsest_mesh(name: str, run=run_casadi) -> tuple[int, list]:
     """The smallest n_sub (1, 2, 4, …) whose re-simulated control passes at PASS_TOL."""
     tried, n_sub = [], 1
     while True:
-        r = run_casadi(name, n_sub)
+        r = run(name, n_sub)
         tried.append({k: r[k] for k in ("n_sub", "objective", "max_violation", "status", "seconds")})
-        if r["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and r["max_violation"] <= PASS_TOL:
+        if r["status"] in PASSING and r["max_violation"] <= PASS_TOL:
             return n_sub, tried
         if 2 * n_sub > N_SUB_MAX:
             return n_sub, tried
@@ -90,11 +153,13 @@ def compare(names, runs: int) -> list[dict]:
     rows = []
     for name in names:
         n_sub, tried = coarsest_mesh(name)
-        results = {"cpet equal": [], "cpet default": [], "casadi": []}
+        meshes = ts_meshes(name)
+        results = {"cpet equal": [], "cpet default": [], "casadi": [], "casadi time-scaled": []}
         for i in range(runs):
             results["cpet equal"].append(run_cpet(name, False))
             results["cpet default"].append(run_cpet(name, True))
             results["casadi"].append(run_casadi(name, n_sub))
+            results["casadi time-scaled"].append(run_casadi_ts(name, meshes))
             for method, rs in results.items():
                 r = rs[-1]
                 print(f"{name:30s} run {i + 1} {method:13s} {r['seconds']:8.3f} s  J {r['objective']:.9g}  "
@@ -103,22 +168,25 @@ def compare(names, runs: int) -> list[dict]:
                **{method: _median(rs) for method, rs in results.items()}}
         row["ratio_equal"] = row["cpet equal"]["seconds"] / row["casadi"]["seconds"]
         row["ratio_default"] = row["cpet default"]["seconds"] / row["casadi"]["seconds"]
+        row["ratio_default_ts"] = row["cpet default"]["seconds"] / row["casadi time-scaled"]["seconds"]
         rows.append(row)
     return rows
 
 
 def markdown(rows: list[dict]) -> str:
     head = ("| problem | P | CasADi n_sub | CasADi s | CasADi J | cpet equal s | J | ratio | "
-            "cpet default s | J | ratio |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
+            "CasADi TS s | CasADi TS J | cpet default s | J | ratio |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     lines = []
     for r in rows:
-        c, e, d = r["casadi"], r["cpet equal"], r["cpet default"]
+        c, e, d, ts = r["casadi"], r["cpet equal"], r["cpet default"], r["casadi time-scaled"]
         lines.append(f"| {r['problem']} | {r['P']} | {c['n_sub']} | {c['seconds']:.3f} | {c['objective']:.9g} | "
                      f"{e['seconds']:.3f} | {e['objective']:.9g} ({e['status']}) | {r['ratio_equal']:.2f} | "
-                     f"{d['seconds']:.3f} | {d['objective']:.9g} ({d['status']}) | {r['ratio_default']:.2f} |")
+                     f"{ts['seconds']:.3f} | {ts['objective']:.9g} | "
+                     f"{d['seconds']:.3f} | {d['objective']:.9g} ({d['status']}) | {r['ratio_default_ts']:.2f} |")
     med_e = statistics.median(r["ratio_equal"] for r in rows)
-    med_d = statistics.median(r["ratio_default"] for r in rows)
-    return head + "\n".join(lines) + f"\n\nMedian time ratio cpet/CasADi: equal intervals {med_e:.2f}, default {med_d:.2f}.\n"
+    med_d = statistics.median(r["ratio_default_ts"] for r in rows)
+    return head + "\n".join(lines) + (f"\n\nMedian time ratio cpet/CasADi: equal intervals {med_e:.2f}, "
+                                      f"default against CasADi time-scaled {med_d:.2f}.\n")
 
 
 def main(argv=None) -> None:

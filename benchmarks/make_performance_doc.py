@@ -62,7 +62,8 @@ def _compare(doc: dict) -> list[str]:
 
 
 def _compare_zoo(doc: dict) -> list[str]:
-    """The zoo side by side: cpet (equal intervals, the default solve) against CasADi collocation."""
+    """The zoo side by side: cpet (equal intervals, the default solve) against CasADi collocation of the
+    same parameterization (equal intervals; time-scaled with the same three starts)."""
     rows = doc["rows"]
     out = ["## The zoo: cpet against CasADi + IPOPT collocation", "",
            f"`python benchmarks/compare_zoo.py --json benchmarks/results/compare_zoo.json` — median of {doc['runs']} cold run(s) "
@@ -70,24 +71,44 @@ def _compare_zoo(doc: dict) -> list[str]:
            "CasADi: the zoo's independent statement (`benchmarks/zoo_reference.py`), Radau collocation of degree 3 of the same "
            f"piecewise-constant control on P equal intervals, IPOPT with the exact Hessian, on the coarsest mesh (n_sub elements "
            f"per interval) whose DOP853 re-simulation passes at {doc['pass_tol']:g}. cpet equal: `ControlGrid(p=P, time_scaling=False)`, "
-           "the same parameterization; cpet default: `ControlGrid(p=P)` (switching times free, the start pipeline). Seconds are wall "
-           "seconds of the whole call (cpet: build + solve + verify(); CasADi: transcription + `nlpsol` + solve). J is the re-simulated "
-           "objective; ratio = cpet s / CasADi s.", "",
-           "| problem | P | CasADi n_sub | CasADi s | CasADi J | cpet equal s | J (status) | ratio | cpet default s | J (status) | ratio |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "the same parameterization. Seconds are wall seconds of the whole call (cpet: build + solve + verify(); CasADi: "
+           "transcription + `nlpsol` + solve). J is the re-simulated objective; ratio = cpet s / CasADi s.", "",
+           "| problem | P | CasADi n_sub | CasADi s | CasADi J | cpet equal s | J (status) | ratio |",
+           "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        c, e, d = r["casadi"], r["cpet equal"], r["cpet default"]
+        c, e = r["casadi"], r["cpet equal"]
         out.append(f"| {r['problem']} | {r['P']} | {c['n_sub']} | {c['seconds']:.3f} | {c['objective']:.9g} | {e['seconds']:.3f} | "
-                   f"{e['objective']:.9g} ({e['status']}) | {r['ratio_equal']:.2f} | {d['seconds']:.3f} | "
-                   f"{d['objective']:.9g} ({d['status']}) | {r['ratio_default']:.2f} |")
+                   f"{e['objective']:.9g} ({e['status']}) | {r['ratio_equal']:.2f} |")
     ratios_e = sorted(r["ratio_equal"] for r in rows)
-    ratios_d = sorted(r["ratio_default"] for r in rows)
     ahead = sum(x <= 1.0 for x in ratios_e)
-    out += ["", f"Equal intervals (like for like): median time ratio {_median(ratios_e):.2f}, cpet at or ahead of CasADi on "
-            f"{ahead} of {len(rows)}. Default solve (a larger parameterization, switching times free): median ratio "
-            f"{_median(ratios_d):.2f}.", ""]
-    return out
+    out += ["", f"Equal intervals: median time ratio {_median(ratios_e):.2f}, cpet at or ahead of CasADi on {ahead} of {len(rows)}.", ""]
+    return out + _compare_zoo_default(rows)
 
+
+def _compare_zoo_default(rows: list[dict]) -> list[str]:
+    """The default solve against CasADi on the same time-scaled parameterization with the same three starts."""
+    out = ["### The default solve against CasADi time-scaled", "",
+           "cpet default: `ControlGrid(p=P)` (switching times free, the start pipeline: cold, equal, warm, polish). CasADi "
+           "time-scaled: the same statement with the P interval durations as decisions (≥ 0, summing to T) and the same three "
+           "ordered starts (time-scaled from the first guess, equal intervals, time-scaled warm from the equal-interval solution), "
+           "each on its own coarsest passing mesh (n_sub cold/equal/warm); J is the lowest re-simulated cost among the passing "
+           "starts and s the three solves' sum. ΔJ = (cpet J − CasADi J) / |CasADi J|: negative where cpet's verified cost is lower.", "",
+           "| problem | CasADi n_sub | CasADi s | CasADi J (start) | cpet default s | J (status) | ΔJ | ratio |",
+           "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        c, d = r["casadi time-scaled"], r["cpet default"]
+        mesh = "/".join(str(c["n_sub"][k]) for k in ("cold", "equal", "warm"))
+        gap = (d["objective"] - c["objective"]) / max(abs(c["objective"]), 1e-300)
+        out.append(f"| {r['problem']} | {mesh} | {c['seconds']:.3f} | {c['objective']:.9g} ({c['chosen']}) | {d['seconds']:.3f} | "
+                   f"{d['objective']:.9g} ({d['status']}) | {gap:+.1e} | {r['ratio_default_ts']:.2f} |")
+    ratios = sorted(r["ratio_default_ts"] for r in rows)
+    gaps = [(r["cpet default"]["objective"] - r["casadi time-scaled"]["objective"])
+            / max(abs(r["casadi time-scaled"]["objective"]), 1e-300) for r in rows]
+    out += ["", f"Default solve against CasADi time-scaled: median time ratio {_median(ratios):.2f}, cpet at or ahead in time on "
+            f"{sum(x <= 1.0 for x in ratios)} of {len(rows)}; cpet's cost lower by more than 1e-6 relative on "
+            f"{sum(g < -1e-6 for g in gaps)}, within 1e-6 on {sum(abs(g) <= 1e-6 for g in gaps)}, higher by more on "
+            f"{sum(g > 1e-6 for g in gaps)}.", ""]
+    return out
 
 def _median(xs: list) -> float:
     xs = sorted(xs)

@@ -229,28 +229,43 @@ def _terminal_bounds(spec: Spec, last: bool):
     return lo, hi
 
 
-def transcribe(spec: Spec, P: int, n_sub: int, guess: dict):
-    """The collocation NLP; returns (nlp, bounds and start, unpack(w) -> U, T, p, s, X)."""
+def _horizon(nlp: _NLP, spec: Spec, P: int, guess: dict, time_scaled: bool):
+    """T and the P control-interval durations: T/P each, or (time scaling) P decisions d_k ≥ 0
+    with Σ d_k = T (T fixed, or within its bounds when free)."""
+    free = isinstance(spec.T, tuple)
+    if not time_scaled:
+        T = nlp.var(1, spec.T[0], spec.T[1], guess["T"]) if free else spec.T
+        return T, [T / P] * P
+    d = nlp.var(P, 0.0, spec.T[1] if free else spec.T, guess.get("d", np.full(P, guess["T"] / P)))
+    T = ca.sum1(d)
+    nlp.con(T, *(spec.T if free else (spec.T, spec.T)))
+    return T, [d[k] for k in range(P)]
+
+
+def transcribe(spec: Spec, P: int, n_sub: int, guess: dict, time_scaled: bool = False):
+    """The collocation NLP; returns (nlp, bounds and start, unpack(w) -> U, T, p, s, X, d).
+
+    ``time_scaled``: the control intervals' durations d_k are decisions (cpet's time scaling:
+    switching times free), each interval's n_sub elements d_k/n_sub long."""
     tau, C, D, B = radau(DEGREE)
     F, nlp = functions(spec), _NLP()
-    free = isinstance(spec.T, tuple)
-    T = nlp.var(1, spec.T[0], spec.T[1], guess["T"]) if free else spec.T
+    T, durations = _horizon(nlp, spec, P, guess, time_scaled)
     p = nlp.var(spec.q, spec.p_bounds[0], spec.p_bounds[1], guess["p"])
     N = P * n_sub
-    h = T / N
     X = nlp.var(spec.n, spec.x0, spec.x0, spec.x0)
-    J, Us, states, s_of = 0, [], [X], [0.0]
+    J, Us, states, s_of, t_k = 0, [], [X], [0.0], 0
     for k in range(P):
+        h = durations[k] / n_sub
         U = nlp.var(spec.r, spec.u_bounds[0], spec.u_bounds[1], guess["U"][k])
         Us.append(U)
         if "g" in F:
-            nlp.con(F["g"](k * n_sub * h, X, U, p), -INF, 0.0)
+            nlp.con(F["g"](t_k, X, U, p), -INF, 0.0)
         for e in range(n_sub):
             i = k * n_sub + e
             Xc = [nlp.var(spec.n, -INF, INF, guess["x"]((i + tau[j + 1]) / N)) for j in range(DEGREE)]
             for j in range(1, DEGREE + 1):
                 slope = C[0, j] * X + sum(C[m + 1, j] * Xc[m] for m in range(DEGREE))
-                fj, Lj = F["fL"]((i + tau[j]) * h, Xc[j - 1], U, p)
+                fj, Lj = F["fL"](t_k + (e + tau[j]) * h, Xc[j - 1], U, p)
                 nlp.con(h * fj - slope, 0.0, 0.0)
                 if "g" in F:
                     nlp.con(F["g"]((i + tau[j]) * h, Xc[j - 1], U, p), -INF, 0.0)
@@ -260,6 +275,7 @@ def transcribe(spec: Spec, P: int, n_sub: int, guess: dict):
             nlp.con(end - X, 0.0, 0.0)
             states += Xc + [X]
             s_of += [(i + tau[j]) / N for j in range(1, DEGREE + 1)] + [(i + 1) / N]
+        t_k = t_k + durations[k]
     J = J + F["phi"](T, X, p)
     if "eq" in F:
         nlp.con(F["eq"](T, X, p), 0.0, 0.0)
@@ -268,7 +284,7 @@ def transcribe(spec: Spec, P: int, n_sub: int, guess: dict):
     args = {"x0": np.array(nlp.w0), "lbx": np.array(nlp.lbw), "ubx": np.array(nlp.ubw),
             "lbg": np.array(nlp.lbg), "ubg": np.array(nlp.ubg)}
     U_all = ca.horzcat(*Us).T if spec.r else ca.SX(P, 0)
-    unpack = ca.Function("unpack", [w], [U_all, T if free else ca.SX(spec.T), p, ca.horzcat(*states)])
+    unpack = ca.Function("unpack", [w], [U_all, ca.SX(T), p, ca.horzcat(*states), ca.vertcat(*durations)])
     return problem, args, unpack, np.array(s_of)
 
 
@@ -285,32 +301,37 @@ def first_guess(spec: Spec, P: int) -> dict:
             "U": np.tile(u, (P, 1)), "x": x_guess}
 
 
-def solve_once(spec: Spec, P: int, n_sub: int, guess: dict) -> dict:
-    """One IPOPT solve of the collocation NLP; the result carries a guess for a finer mesh."""
-    problem, args, unpack, s = transcribe(spec, P, n_sub, guess)
+def solve_once(spec: Spec, P: int, n_sub: int, guess: dict, time_scaled: bool = False) -> dict:
+    """One IPOPT solve of the collocation NLP; the result carries a guess for a finer mesh (or for
+    the time-scaled NLP: the interval durations ``d``)."""
+    problem, args, unpack, s = transcribe(spec, P, n_sub, guess, time_scaled)
     opts = {"ipopt.tol": 1e-10, "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
             "ipopt.max_iter": 3000, "ipopt.max_cpu_time": 600.0}
     solver = ca.nlpsol("zoo", "ipopt", problem, opts)
     sol = solver(**args)
     stats = solver.stats()
-    U, T, p, X = (np.asarray(v, dtype=float) for v in unpack(sol["x"]))
-    T, X = float(T.ravel()[0]), X.reshape(spec.n, -1)
+    U, T, p, X, d = (np.asarray(v, dtype=float) for v in unpack(sol["x"]))
+    T, X, d = float(T.ravel()[0]), X.reshape(spec.n, -1), d.reshape(-1)
     interp = lambda si: np.array([np.interp(si, s, X[i]) for i in range(spec.n)])  # noqa: E731
     return {"objective": float(sol["f"]) / spec.obj_scale, "status": stats.get("return_status", ""),
             "success": bool(stats.get("success", False)), "iterations": int(stats.get("iter_count", -1)),
-            "U": U.reshape(P, spec.r), "T": T, "p": p.reshape(-1),
-            "guess": {"T": T, "p": p.reshape(-1), "U": U.reshape(P, spec.r), "x": interp}}
+            "U": U.reshape(P, spec.r), "T": T, "p": p.reshape(-1), "d": d,
+            "guess": {"T": T, "p": p.reshape(-1), "U": U.reshape(P, spec.r), "x": interp, "d": d}}
 
 
 # ----------------------------------------------------------------------------- re-simulation
-def resimulate(spec: Spec, U: np.ndarray, T: float, p: np.ndarray) -> dict:
-    """DOP853 interval by interval; cost, dense-grid path violation, terminal error."""
+def resimulate(spec: Spec, U: np.ndarray, T: float, p: np.ndarray, d: np.ndarray | None = None) -> dict:
+    """DOP853 interval by interval (P equal intervals, or the durations ``d``); cost, dense-grid
+    path violation, terminal error."""
     F = functions(spec)
     P, n = U.shape[0], spec.n
-    knots = np.linspace(0.0, T, P + 1)
+    knots = np.linspace(0.0, T, P + 1) if d is None else np.concatenate([[0.0], np.cumsum(d)])
     m = max(200, 10_000 // P)
     y, worst = np.append(np.asarray(spec.x0, dtype=float), 0.0), -INF
     for k in range(P):
+        if knots[k + 1] <= knots[k]:
+            continue                  # a collapsed interval: its control never acts
+
         def rhs(t, yy, k=k):
             fv, Lv = F["fL"](t, yy[:n], U[k], p)
             return np.append(np.asarray(fv, dtype=float).ravel(), float(Lv))

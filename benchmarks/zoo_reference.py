@@ -268,7 +268,7 @@ def transcribe(spec: Spec, P: int, n_sub: int, guess: dict, time_scaled: bool = 
                 fj, Lj = F["fL"](t_k + (e + tau[j]) * h, Xc[j - 1], U, p)
                 nlp.con(h * fj - slope, 0.0, 0.0)
                 if "g" in F:
-                    nlp.con(F["g"]((i + tau[j]) * h, Xc[j - 1], U, p), -INF, 0.0)
+                    nlp.con(F["g"](t_k + (e + tau[j]) * h, Xc[j - 1], U, p), -INF, 0.0)
                 J = J + B[j] * Lj * h
             end = D[0] * X + sum(D[j] * Xc[j - 1] for j in range(1, DEGREE + 1))
             X = nlp.var(spec.n, *_terminal_bounds(spec, i == N - 1), guess["x"]((i + 1) / N))

@@ -34,6 +34,26 @@ def test_pinned_durations_reproduce_the_equal_interval_optimum():
     assert _solve(problem, args) == pytest.approx(equal, rel=1e-8)
 
 
+def test_unequal_durations_put_a_time_varying_path_constraint_at_its_times():
+    """A path constraint that depends on t (x1 ≤ 0.2 + 0.3 t, active on an arc), durations pinned
+    unequal (0.05 and 0.15 alternating): the re-simulated control (DOP853 on the real interval
+    times) keeps it to 1e-4.  Its collocation points read at equal-interval times instead, the
+    bound would be off by up to 0.3 · 0.25 (the shift of the interval starts)."""
+    spec = zr.Spec(P=10, n=2, r=1, f=lambda t, x, u, p: [x[1], u[0]], x0=[0, 0], T=1.0,
+                   L=lambda t, x, u, p: -x[0] + 0.01 * u[0] ** 2, u_bounds=(-5, 5),
+                   path=(lambda t, x, u, p: x[0] - 0.2 - 0.3 * t,))
+    d = np.tile([0.05, 0.15], spec.P // 2)
+    problem, args, unpack, _ = zr.transcribe(spec, spec.P, 4, zr.first_guess(spec, spec.P), time_scaled=True)
+    args["lbx"][:spec.P] = args["ubx"][:spec.P] = d
+    solver = ca.nlpsol("t", "ipopt", problem, OPTS)
+    sol = solver(**args)
+    assert solver.stats()["success"]
+    U, T, p, _, dd = (np.asarray(v, dtype=float) for v in unpack(sol["x"]))
+    check = zr.resimulate(spec, U.reshape(spec.P, 1), float(T.ravel()[0]), p.reshape(-1), dd.reshape(-1))
+    assert check["max_path_value"] > -1e-3            # the constraint is active somewhere
+    assert check["max_violation"] <= 1e-4
+
+
 def test_free_durations_do_not_end_above_the_equal_interval_solution():
     """Warm from the equal-interval solution, the time-scaled NLP (which contains that point) ends
     at or below it; re-simulated with the solved durations, its cost matches the collocation

@@ -37,8 +37,8 @@ def test_pinned_durations_reproduce_the_equal_interval_optimum():
 def test_unequal_durations_put_a_time_varying_path_constraint_at_its_times():
     """A path constraint that depends on t (x1 ≤ 0.2 + 0.3 t, active on an arc), durations pinned
     unequal (0.05 and 0.15 alternating): the re-simulated control (DOP853 on the real interval
-    times) keeps it to 1e-4.  Its collocation points read at equal-interval times instead, the
-    bound would be off by up to 0.3 · 0.25 (the shift of the interval starts)."""
+    times) keeps it to 1e-4 and touches it.  Read at equal-interval times instead, the collocation
+    points' times would be off by up to 0.05, and the constraint would not be active anywhere."""
     spec = zr.Spec(P=10, n=2, r=1, f=lambda t, x, u, p: [x[1], u[0]], x0=[0, 0], T=1.0,
                    L=lambda t, x, u, p: -x[0] + 0.01 * u[0] ** 2, u_bounds=(-5, 5),
                    path=(lambda t, x, u, p: x[0] - 0.2 - 0.3 * t,))

@@ -85,6 +85,12 @@ def _compare_zoo(doc: dict) -> list[str]:
     return out + _compare_zoo_default(rows)
 
 
+def _gap_to_casadi_ts(row: dict) -> float:
+    """(cpet default J − CasADi time-scaled J) / |CasADi J|: negative where cpet's verified cost is lower."""
+    casadi = row["casadi time-scaled"]["objective"]
+    return (row["cpet default"]["objective"] - casadi) / max(abs(casadi), 1e-300)
+
+
 def _compare_zoo_default(rows: list[dict]) -> list[str]:
     """The default solve against CasADi on the same time-scaled parameterization with the same three starts."""
     out = ["### The default solve against CasADi time-scaled", "",
@@ -98,12 +104,11 @@ def _compare_zoo_default(rows: list[dict]) -> list[str]:
     for r in rows:
         c, d = r["casadi time-scaled"], r["cpet default"]
         mesh = "/".join(str(c["n_sub"][k]) for k in ("cold", "equal", "warm"))
-        gap = (d["objective"] - c["objective"]) / max(abs(c["objective"]), 1e-300)
+        gap = _gap_to_casadi_ts(r)
         out.append(f"| {r['problem']} | {mesh} | {c['seconds']:.3f} | {c['objective']:.9g} ({c['chosen']}) | {d['seconds']:.3f} | "
                    f"{d['objective']:.9g} ({d['status']}) | {gap:+.1e} | {r['ratio_default_ts']:.2f} |")
     ratios = sorted(r["ratio_default_ts"] for r in rows)
-    gaps = [(r["cpet default"]["objective"] - r["casadi time-scaled"]["objective"])
-            / max(abs(r["casadi time-scaled"]["objective"]), 1e-300) for r in rows]
+    gaps = [_gap_to_casadi_ts(r) for r in rows]
     out += ["", f"Default solve against CasADi time-scaled: median time ratio {_median(ratios):.2f}, cpet at or ahead in time on "
             f"{sum(x <= 1.0 for x in ratios)} of {len(rows)}; cpet's cost lower by more than 1e-6 relative on "
             f"{sum(g < -1e-6 for g in gaps)}, within 1e-6 on {sum(abs(g) <= 1e-6 for g in gaps)}, higher by more on "

@@ -141,9 +141,8 @@ class SLSQP(NLPBackend):
         solution ends on the box's edge the box is re-centred there with twice the radius
         (a step bound, as in a trust-region SQP).  The restarts share the solve's ``maxiter``:
         once it is spent the solve ends MAX_ITER, on the step bound or not, and the outer loop
-        and the start pipeline's polish take it from there (the zoo's hypersensitive at p = 50,
-        time-scaled: re-centred runs of 2000 iterations each had made one solve 8189
-        iterations long).  0 restarts reports the failure at once.
+        and the start pipeline's polish take it from there (with a budget per re-centred run, one
+        solve of the zoo's hypersensitive at p = 50, time-scaled, ran 8189 iterations).  0 restarts reports the failure at once.
     """
 
     name = "slsqp"

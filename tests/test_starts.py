@@ -242,3 +242,25 @@ def test_an_interrupt_ends_the_pipeline():
 
     sol = solve(double_integrator(), ControlGrid(p=4), callback=stop)
     assert sol.status is Status.INTERRUPTED and calls == ["cold"]
+
+
+def test_a_verified_decision_vector_guess_is_not_left_for_a_worse_point():
+    """bryson-denham at p = 6 from the time-scaled optimum of CasADi's collocation of the same
+    parameterization (benchmarks/zoo_reference.py, P = 6, two Radau elements per interval,
+    re-simulated 4.1249996): σ and θ below, a decision vector of the time-scaled layout.  The
+    equal-interval start reads it as its control u(t); the cold start's continuation leaves it
+    (4.2923), the warm start ends at 4.1667; the from-guess start, the exact penalty's warm()
+    from the vector, keeps the pipeline at the guess's own verified cost (to 1e-6)."""
+    from cpet import zoo
+    from cpet.verify import verify
+
+    pb = zoo.get("bryson-denham").problem()
+    grid = ControlGrid(p=6)
+    z = np.array([-5.25, -3.5, -1.75, 0.0, -2.5, -5.0, 4 / 7, 4 / 7, 4 / 7, 94 / 35, 0.8, 0.8])
+    own = verify(pb, grid.layout(pb, 0), z)
+    assert own.feasible(1e-6)
+    sol = solve(pb, grid, guess=z)
+    assert sol.success
+    assert sol.cost <= own.cost + 1e-6 * abs(own.cost)
+    assert sol.cost == pytest.approx(4.1249996, rel=1e-6)       # CasADi's re-simulated value
+    assert next(r.label for r in sol.starts if r.chosen) == "from-guess"

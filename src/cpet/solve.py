@@ -153,8 +153,10 @@ def solve(problem: Problem, grid: ControlGrid | None = None, strategy=None, nlp=
     starts : the start pipeline (``cpet.starts``).  None (default): with time scaling, the
         time-scaled problem from ``guess``, the same on equal intervals, and the time-scaled problem
         warm from the equal-interval solution; the best verified result is returned and every
-        start is recorded in ``Solution.starts``; when that best start is FEASIBLE because its last NLP
-        solve did not converge, the ``polish`` start continues from it with IPOPT and the exact Hessian.
+        start is recorded in ``Solution.starts``; a guess that is a verified-feasible point better than
+        every start is continued by the strategy's warm() (``from-guess``); when the best start is
+        FEASIBLE because its last NLP solve did not converge, the ``polish`` start continues from it
+        with IPOPT and the exact Hessian.
         "single": one start from ``guess``, no polish.  An integer
         N: the default plus N random starts.  Or a ``cpet.starts.Starts``.
     client : a ``distributed.Client`` on which the random starts run.

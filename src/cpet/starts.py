@@ -13,6 +13,12 @@ rest: nothing moves whatever θ is).  The pipeline guards against both:
   same two from the constant control that violates the constraints least (``guess.pick_constant``);
 * ``random-i`` (``Starts.random``) the time-scaled problem from random decision vectors
   within the bounds (``batch.random_starts``), on a Dask client when one is given;
+* ``from-guess`` (with ``Starts.warm``) when the guess is a point — a Solution or a decision
+  vector — that verify() finds feasible at a lower cost than every start above: the strategy's
+  ``warm()`` run from that point.  The ``cold`` start's continuation begins from loose parameters
+  and can leave a good start for a worse point: bryson-denham at p = 20 from CasADi's time-scaled
+  optimum (verified 4.0101006) ended at 4.0333 cold and 4.0132 warm; ``warm()`` from it reaches
+  4.0100999;
 * ``polish`` (``Starts.polish``) when the best of the starts above is FEASIBLE because its last
   NLP solve stopped without converging (``NLPStatus`` MAX_ITER, FAILED or ACCEPTABLE: the
   iteration limit, a stalled line search) on the verified point it returns: the strategy's ``warm()`` run
@@ -58,7 +64,7 @@ class Starts:
     Parameters
     ----------
     cold, equal, warm : the three ordered starts (module docstring); ``equal`` and ``warm`` apply
-        with time scaling only.
+        with time scaling only.  ``warm`` also allows the ``from-guess`` start.
     fallback : when no guess was given and the equal-interval start (the single start without
         time scaling) does not verify, solve it again, and warm from it, starting at the constant
         control that violates the constraints least (``guess.pick_constant``).
@@ -131,7 +137,8 @@ def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, c
     ordered = grid.time_scaling and not (problem.waypoints and problem.free_T)
     plan = [("cold" if ordered else "", lambda: run("cold" if ordered else "", guess))] if starts.cold else []
     if ordered and starts.equal:
-        plan.append(("equal", lambda: run("equal", guess, on=replace(grid, time_scaling=False))))
+        plan.append(("equal", lambda: run("equal", _equal_guess(problem, grid, strat, guess),
+                                          on=replace(grid, time_scaling=False))))
         if starts.warm:
             plan.append(("warm", lambda: _warm(run, done, strat)))
     for _, start in plan:
@@ -146,9 +153,25 @@ def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, c
             return _best(done)
     if starts.random:
         done += _random(problem, grid, strat, backend_, starts, kw, client)
+    if starts.warm and not _interrupted(done):
+        done += _from_guess(run, done, problem, grid, strat, guess, kw)
     if starts.polish and not _interrupted(done):
         done += _polish(run, done, grid, strat, backend_)
     return _best(done)
+
+
+def _equal_guess(problem, grid, strat, guess):
+    """The equal-interval start's guess: a decision vector of the time-scaled layout is read as its
+    control u(t), horizon and parameters on the equal-interval layout (the vector's θ entries have
+    no place there); any other guess as given."""
+    ts = grid.layout(problem, strat.n_extra)
+    if not (isinstance(guess, np.ndarray) and guess.ndim == 1 and guess.size == ts.n_core):
+        return guess
+    z = ts.with_core(guess)
+    equal = replace(grid, time_scaling=False).layout(problem, strat.n_extra)
+    u = lambda t: ts.control_at(z, np.array([t]))[0]  # noqa: E731
+    start = equal.initial_guess(u, T=float(ts.switching_times(z)[-1]), params=z[ts.slices["params"]])
+    return start[:equal.n_core]
 
 
 def _needs_fallback(done, ordered: bool) -> bool:
@@ -191,6 +214,30 @@ def _warm(run, done, strat):
     if fixed is None or fixed.status in (Status.NUMERICAL, Status.INTERRUPTED):
         return None
     return run("warm", fixed, strategy=strat.warm())
+
+
+def _from_guess(run, done, problem, grid, strat, guess, kw: dict) -> list:
+    """The ``from-guess`` start (module docstring) when the given start is a point (a Solution or a
+    decision vector) that verify() finds feasible at a lower cost than every verified start: the
+    strategy's ``warm()`` run from it, else nothing."""
+    if not isinstance(guess, (Solution, np.ndarray)):
+        return []
+    cost = _verified_cost(problem, grid, strat, guess, kw)
+    best = _chosen(done)
+    if cost is None or (best.status in VERIFIED and best.cost <= cost + FEASIBLE_GAIN * max(1.0, abs(cost))):
+        return []
+    return [run("from-guess", guess, strategy=strat.warm())]
+
+
+def _verified_cost(problem, grid, strat, guess, kw: dict):
+    """verify()'s cost of ``guess`` on ``grid`` when it is feasible at solve()'s tolerance, else None."""
+    from .guess import initial_z
+    from .verify import verify
+
+    layout = grid.layout(problem, strat.n_extra)
+    ver = verify(problem, layout, initial_z(layout, guess, extra=strat.extra_bounds()[2]),
+                 points_per_unit=kw["verify_points"], tol=kw["tol"])
+    return float(ver.cost) if ver.feasible(kw["tol"]) and math.isfinite(ver.cost) else None
 
 
 #: IPOPT's iteration limit in the polish start (the zoo's hypersensitive needs about 600 from SLSQP's limit).

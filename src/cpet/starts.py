@@ -220,7 +220,9 @@ def _from_guess(run, done, problem, grid, strat, guess, kw: dict) -> list:
     """The ``from-guess`` start (module docstring) when the given start is a point (a Solution or a
     decision vector) that verify() finds feasible at a lower cost than every verified start: the
     strategy's ``warm()`` run from it, else nothing."""
-    if not isinstance(guess, (Solution, np.ndarray)):
+    point = isinstance(guess, Solution) or (isinstance(guess, np.ndarray) and guess.ndim == 1
+                                             and guess.size == grid.layout(problem, strat.n_extra).n_core)
+    if not point:
         return []
     cost = _verified_cost(problem, grid, strat, guess, kw)
     best = _chosen(done)

@@ -222,7 +222,7 @@ def _from_guess(run, done, problem, grid, strat, guess, kw: dict) -> list:
     strategy's ``warm()`` run from it, else nothing."""
     point = isinstance(guess, Solution) or (isinstance(guess, np.ndarray) and guess.ndim == 1
                                              and guess.size == grid.layout(problem, strat.n_extra).n_core)
-    if not point:
+    if not point or not done:
         return []
     cost = _verified_cost(problem, grid, strat, guess, kw)
     best = _chosen(done)

@@ -264,3 +264,13 @@ def test_a_verified_decision_vector_guess_is_not_left_for_a_worse_point():
     assert sol.cost <= own.cost + 1e-6 * abs(own.cost)
     assert sol.cost == pytest.approx(4.1249996, rel=1e-6)       # CasADi's re-simulated value
     assert next(r.label for r in sol.starts if r.chosen) == "from-guess"
+
+
+def test_a_pipeline_with_no_start_for_its_grid_is_a_clear_error():
+    """Starts(cold=False) keeps only the equal-interval start, which needs time scaling: on equal
+    intervals nothing would run."""
+    from cpet import OptionsError, zoo
+
+    entry = zoo.get("hull-parameter")
+    with pytest.raises(OptionsError, match=r"starts: no start applies to this grid"):
+        solve(entry.problem(), ControlGrid(p=entry.P, time_scaling=False), starts=Starts(cold=False))

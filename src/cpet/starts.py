@@ -135,6 +135,9 @@ def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, c
     Without an equal-interval form of the problem (waypoints with a free horizon: fixed switching
     times cannot meet a fixed waypoint time while T moves) the time-scaled start runs alone."""
     ordered = grid.time_scaling and not (problem.waypoints and problem.free_T)
+    if not (starts.cold or starts.random or (ordered and starts.equal)):
+        raise OptionsError("starts: no start applies to this grid (cold=False, no random starts, and the equal-interval "
+                           "start needs time scaling); keep cold=True or give Starts(random=N).")
     plan = [("cold" if ordered else "", lambda: run("cold" if ordered else "", guess))] if starts.cold else []
     if ordered and starts.equal:
         plan.append(("equal", lambda: run("equal", _equal_guess(problem, grid, strat, guess),

@@ -49,6 +49,7 @@ from cpet.solve import solve  # noqa: E402
 
 PASS_TOL = 1e-6
 N_SUB_MAX = 64
+PASSING = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 def run_cpet(name: str, time_scaling: bool) -> dict:
@@ -79,10 +80,10 @@ def _casadi_start(spec, n_sub: int, guess: dict, time_scaled: bool) -> dict:
     res = zr.solve_once(spec, spec.P, n_sub, guess, time_scaled=time_scaled)
     wall = time.perf_counter() - start
     check = zr.resimulate(spec, res["U"], res["T"], res["p"], res["d"] if time_scaled else None)
-    passed = res["status"] in PASSING and max(check["max_violation"], check["terminal_error"]) <= PASS_TOL
-    return {"seconds": wall, "objective": check["resimulated_cost"], "passed": passed, "status": res["status"],
-            "max_violation": max(check["max_violation"], check["terminal_error"]), "nit": res["iterations"],
-            "guess": res["guess"]}
+    out = {"seconds": wall, "objective": check["resimulated_cost"], "status": res["status"], "n_sub": n_sub,
+           "max_violation": max(check["max_violation"], check["terminal_error"]), "nit": res["iterations"],
+           "guess": res["guess"]}
+    return {**out, "passed": _passes(out)}
 
 
 def run_casadi_ts(name: str, meshes: dict) -> dict:
@@ -108,38 +109,38 @@ def run_casadi_ts(name: str, meshes: dict) -> dict:
 
 
 def ts_meshes(name: str) -> dict:
-    """Each start's coarsest passing mesh (n_sub = 1, 2, 4, …, as ``coarsest_mesh``); the warm start
-    from the equal-interval solution on that start's own mesh."""
+    """Each start's coarsest passing mesh (``coarsest``); the warm start from the equal-interval
+    solution on that start's own mesh."""
     spec = zr.SPECS[name]
     first = zr.first_guess(spec, spec.P)
-
-    def search(guess, time_scaled):
-        n_sub = 1
-        while True:
-            r = _casadi_start(spec, n_sub, guess, time_scaled)
-            if r["passed"] or 2 * n_sub > N_SUB_MAX:
-                return n_sub, r
-            n_sub *= 2
-
-    (n_cold, _), (n_equal, equal) = search(first, True), search(first, False)
-    n_warm, _ = search(equal["guess"], True)
+    n_cold, _ = coarsest(lambda n_sub: _casadi_start(spec, n_sub, first, True))
+    n_equal, equal = coarsest(lambda n_sub: _casadi_start(spec, n_sub, first, False))
+    n_warm, _ = coarsest(lambda n_sub: _casadi_start(spec, n_sub, equal["guess"], True))
     return {"cold": n_cold, "equal": n_equal, "warm": n_warm}
 
 
-PASSING = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+def _passes(r: dict) -> bool:
+    return r["status"] in PASSING and r["max_violation"] <= PASS_TOL
 
 
-def coarsest_mesh(name: str, run=run_casadi) -> tuple[int, list]:
-    """The smallest n_sub (1, 2, 4, …) whose re-simulated control passes at PASS_TOL."""
-    tried, n_sub = [], 1
+def coarsest(run_at, tried: list | None = None) -> tuple[int, dict]:
+    """The smallest n_sub (1, 2, 4, … up to N_SUB_MAX) whose solve ``run_at(n_sub)`` passes at PASS_TOL,
+    and that solve; each solve's summary is appended to ``tried``."""
+    n_sub = 1
     while True:
-        r = run(name, n_sub)
-        tried.append({k: r[k] for k in ("n_sub", "objective", "max_violation", "status", "seconds")})
-        if r["status"] in PASSING and r["max_violation"] <= PASS_TOL:
-            return n_sub, tried
-        if 2 * n_sub > N_SUB_MAX:
-            return n_sub, tried
+        r = run_at(n_sub)
+        if tried is not None:
+            tried.append({k: r[k] for k in ("n_sub", "objective", "max_violation", "status", "seconds")})
+        if _passes(r) or 2 * n_sub > N_SUB_MAX:
+            return n_sub, r
         n_sub *= 2
+
+
+def coarsest_mesh(name: str) -> tuple[int, list]:
+    """The smallest n_sub whose re-simulated equal-interval control passes at PASS_TOL, and the solves tried."""
+    tried: list = []
+    n_sub, _ = coarsest(lambda n: run_casadi(name, n), tried)
+    return n_sub, tried
 
 
 def _median(runs: list[dict]) -> dict:

@@ -223,23 +223,23 @@ def _from_guess(run, done, problem, grid, strat, guess, kw: dict) -> list:
     """The ``from-guess`` start (module docstring) when the given start is a point (a Solution or a
     decision vector) that verify() finds feasible at a lower cost than every verified start: the
     strategy's ``warm()`` run from it, else nothing."""
+    layout = grid.layout(problem, strat.n_extra)
     point = isinstance(guess, Solution) or (isinstance(guess, np.ndarray) and guess.ndim == 1
-                                             and guess.size == grid.layout(problem, strat.n_extra).n_core)
+                                             and guess.size == layout.n_core)
     if not point or not done:
         return []
-    cost = _verified_cost(problem, grid, strat, guess, kw)
+    cost = _verified_cost(problem, layout, strat, guess, kw)
     best = _chosen(done)
     if cost is None or (best.status in VERIFIED and best.cost <= cost + FEASIBLE_GAIN * max(1.0, abs(cost))):
         return []
     return [run("from-guess", guess, strategy=strat.warm())]
 
 
-def _verified_cost(problem, grid, strat, guess, kw: dict):
-    """verify()'s cost of ``guess`` on ``grid`` when it is feasible at solve()'s tolerance, else None."""
+def _verified_cost(problem, layout, strat, guess, kw: dict):
+    """verify()'s cost of ``guess`` on ``layout`` when it is feasible at solve()'s tolerance, else None."""
     from .guess import initial_z
     from .verify import verify
 
-    layout = grid.layout(problem, strat.n_extra)
     ver = verify(problem, layout, initial_z(layout, guess, extra=strat.extra_bounds()[2]),
                  points_per_unit=kw["verify_points"], tol=kw["tol"])
     return float(ver.cost) if ver.feasible(kw["tol"]) and math.isfinite(ver.cost) else None

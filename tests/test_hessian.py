@@ -29,6 +29,8 @@ def inlined_hessian(ev):
     ("goddard", True, None, "constant"),                 # free T with time scaling, three states
     ("bryson-denham", True, "pointwise", "linear"),      # pointwise rows at every stage point and at T
     ("bryson-denham", False, "pointwise", "constant"),
+    ("orbit-raising", True, None, "constant"),           # nodewise rows: u1² + u2² ≤ 1 at every control node
+    ("orbit-raising", False, "pointwise", "constant"),   # nodewise rows with pointwise rows (none: no other constraint)
 ])
 def test_matches_the_inlined_hessian(name, time_scaling, strategy, family, p=5):
     pb = zoo.get(name).problem()

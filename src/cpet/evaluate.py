@@ -278,6 +278,22 @@ def _pointwise_function(fs: FunctionalSet) -> ca.Function | None:
     return ca.Function("pointwise", [fs.t, fs.x, fs.u, fs.p, fs.w, fs.e], [ca.vertcat(*[o.expr for o in fs.pointwise])])
 
 
+def _nodewise_function(fs: FunctionalSet) -> ca.Function | None:
+    """nodewise(u, p, w, e): the nodewise expressions (``FunctionalSet.add_nodewise``), or None."""
+    if not fs.nodewise:
+        return None
+    return ca.Function("nodewise", [fs.u, fs.p, fs.w, fs.e], [ca.vertcat(*[o.expr for o in fs.nodewise])])
+
+
+def nodewise_rows(fs: FunctionalSet, S, params, w, e):
+    """The nodewise rows at every control node, node by node (S: r × n_nodes, SX or MX), or an
+    empty column without nodewise expressions."""
+    nd_f = _nodewise_function(fs)
+    if nd_f is None:
+        return type(S)(0, 1)
+    return ca.vec(nd_f.map(S.shape[1])(S, params, w, e))
+
+
 def _path_function(fs: FunctionalSet) -> ca.Function:
     g = ca.vertcat(*fs.path_exprs()) if fs.layout.problem.path else ca.SX(0, 1)
     return ca.Function("path", [fs.t, fs.x, fs.u, fs.p, fs.w, fs.e], [g])
@@ -285,7 +301,8 @@ def _path_function(fs: FunctionalSet) -> ca.Function:
 
 def _structure_key(fs: FunctionalSet) -> str:
     h = hashlib.sha256()
-    for f in (_point_function(fs), _output_function(fs), _path_function(fs), _pointwise_function(fs)):
+    for f in (_point_function(fs), _output_function(fs), _path_function(fs), _pointwise_function(fs),
+              _nodewise_function(fs)):
         h.update(b"-" if f is None else f.serialize().encode())
     h.update(repr((fs.layout.grid.key(), fs.layout.n, fs.n_w, fs.layout.problem.free_T, fs.layout.waypoint_k,
                    fs.layout.fixed_theta)).encode())
@@ -325,6 +342,7 @@ def _compile(fs: FunctionalSet) -> _Compiled:
     if pw_f is not None:   # the pointwise rows: every stage point, then T with the control at T
         u_end = fam.stage(sigma[p - 1], sigma[fam.right_index(p - 1)], 1.0)
         F = ca.vertcat(F, *points, pw_f(y[n], y[:n], u_end, params, w, e))
+    F = ca.vertcat(F, nodewise_rows(fs, ca.horzcat(*[ca.vec(s) for s in sigma]), params, w, e))
     fun = ca.Function("F", [z, data, w], [F])
 
     step_path = _step_path_function(step_f, path_f, n)
@@ -469,4 +487,5 @@ def _mapped_functions(fs: FunctionalSet) -> dict[str, ca.Function]:
     if pw_f is not None:   # as in ``_compile``: the stage points interval by interval, then T
         u_end = grid.family.stage(S[:, p - 1], S[:, grid.family.right_index(p - 1)], 1.0)
         F = ca.vertcat(F, ca.vec(swept[1]), pw_f(yN[n], yN[:n], u_end, params, w, e))
+    F = ca.vertcat(F, nodewise_rows(fs, S, params, w, e))
     return {"F": ca.Function("F", [z, data, w], [F]), "FJ": ca.Function("FJ", [z, data, w], [F, ca.jacobian(F, z)])}

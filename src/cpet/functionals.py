@@ -12,7 +12,9 @@ The strategy's own decision variables (ε of the exact penalty) are ``e``.
 
 A strategy may also impose an expression of (t, x, u, p, w, e) at every point of the
 sweep (``add_pointwise``): one NLP row per RK stage point and one at T, after the
-outputs (``point_count``, ``bounds_g``, ``output_names`` give their number, bounds and names).
+outputs (``point_count``, ``bounds_g``, ``output_names`` give their number, bounds and names);
+and an expression of (u, p, w, e) at every control node (``add_nodewise``: a continuous
+constraint on the control alone, ``cpet.control_constraints``), after the pointwise rows.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ class FunctionalSet:
     measures: list = field(default_factory=list)
     outputs: list = field(default_factory=list)
     pointwise: list = field(default_factory=list)
+    nodewise: list = field(default_factory=list)
 
     def __post_init__(self):
         pb = self.layout.problem
@@ -115,6 +118,19 @@ class FunctionalSet:
         final time T with the control at T: ``point_count`` rows per expression, after the outputs.
         """
         self.pointwise.append(Output(name, ca.SX(expr), float(lower), float(upper)))
+
+    def add_nodewise(self, name: str, expr, lower: float = -np.inf, upper: float = 0.0) -> None:
+        """Append lower ≤ expr(u, p, w, e) ≤ upper at every control node σ_k (``node_count`` rows per
+        expression, node by node, after the pointwise rows); ``expr`` must not depend on t or x."""
+        expr = ca.SX(expr)
+        if ca.depends_on(expr, ca.vertcat(self.t, self.x)):
+            raise ValueError(f"add_nodewise: {name} depends on t or x; impose it with add_pointwise or an integral.")
+        self.nodewise.append(Output(name, expr, float(lower), float(upper)))
+
+    @property
+    def node_count(self) -> int:
+        """How many control nodes a nodewise expression is imposed at (0 without one)."""
+        return self.layout.n_nodes if self.nodewise else 0
 
     @property
     def point_count(self) -> int:
@@ -205,13 +221,17 @@ class FunctionalSet:
 
     @property
     def bounds_g(self) -> tuple[np.ndarray, np.ndarray]:
-        outs, k = self.outputs[1:], self.point_count
-        lower = np.concatenate([[o.lower for o in outs], np.tile([o.lower for o in self.pointwise], k)])
-        upper = np.concatenate([[o.upper for o in outs], np.tile([o.upper for o in self.pointwise], k)])
+        outs, k, m = self.outputs[1:], self.point_count, self.node_count
+        lower = np.concatenate([[o.lower for o in outs], np.tile([o.lower for o in self.pointwise], k),
+                                np.tile([o.lower for o in self.nodewise], m)])
+        upper = np.concatenate([[o.upper for o in outs], np.tile([o.upper for o in self.pointwise], k),
+                                np.tile([o.upper for o in self.nodewise], m)])
         return lower, upper
 
     @property
     def output_names(self) -> list[str]:
-        """The names of F's entries: the outputs, then ``name@j`` of pointwise expression ``name`` at point j."""
-        return [o.name for o in self.outputs] + [f"{o.name}@{j}" for j in range(self.point_count)
-                                                  for o in self.pointwise]
+        """The names of F's entries: the outputs, then ``name@j`` of pointwise expression ``name`` at point j,
+        then ``name@node k`` of nodewise expression ``name`` at control node k."""
+        return ([o.name for o in self.outputs]
+                + [f"{o.name}@{j}" for j in range(self.point_count) for o in self.pointwise]
+                + [f"{o.name}@node {k}" for k in range(self.node_count) for o in self.nodewise])

@@ -19,6 +19,8 @@ functions G_k(y_k, v_k) of the same interval; with their multipliers λ_k they e
 terms: μ_k = (∂I/∂y_k)ᵀ μ_{k+1} + ∇_y (λ_k·G_k), and the interval's Hessian is that of
 μ_{k+1}·I + λ_k·G_k.  Their value at T belongs to the end term L_Φ.
 
+Nodewise rows (``FunctionalSet.add_nodewise``) are functions of z alone and join the end term.
+
 Interior-point (waypoint) constraints read intermediate y_k; their layouts get no
 ``lagrangian_hessian`` (None), nor do inputs v_k not linear in z; the caller then
 differentiates the inlined graph instead.
@@ -29,7 +31,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .evaluate import _interval_function, _output_function, _point_function, _pointwise_function, _step_function
+from .evaluate import (_interval_function, _output_function, _point_function, _pointwise_function, _step_function,
+                       nodewise_rows)
 from .functionals import FunctionalSet
 from .integrate import tableau
 
@@ -59,9 +62,11 @@ def lagrangian_hessian(fs: FunctionalSet) -> ca.Function | None:
 
     z, data, w = ca.MX.sym("z", nz), ca.MX.sym("data", fs.n_data), ca.MX.sym("w", nw)
     n_out = len(fs.outputs) - 1
-    sigma, lam = ca.MX.sym("sigma"), ca.MX.sym("lam", n_out + npk * p + (len(fs.pointwise) if npk else 0))
+    n_nodes = fs.node_count * len(fs.nodewise)
+    sigma, lam = ca.MX.sym("sigma"), ca.MX.sym("lam", n_out + npk * p + (len(fs.pointwise) if npk else 0) + n_nodes)
     if npk:
-        lam_end = ca.vertcat(lam[:n_out], lam[n_out + npk * p:])     # the outputs and the pointwise rows at T
+        # the outputs, the pointwise rows at T and the nodewise rows: the end term's multipliers
+        lam_end = ca.vertcat(lam[:n_out], lam[n_out + npk * p:])
         Lk = ca.reshape(lam[n_out:n_out + npk * p], npk, p)           # λ_k of the stage points, npk × p
     else:
         lam_end, Lk = lam, ca.MX(0, p)
@@ -133,11 +138,13 @@ def _local_functions(interval, r, npar, ne, ny, nv, nz, nw) -> dict:
 
 def _terminal_hessian(fs: FunctionalSet, ny: int) -> ca.Function:
     """(y_p, z, data, w, σ, λ) -> (∇_y L_Φ, ∇²_{(y,z)} L_Φ) of L_Φ = σ Φ0 + λ·Φ_{1:} at the sweep's end
-    (Φ_{1:}: the outputs, then the pointwise rows at T with the control at T)."""
+    (Φ_{1:}: the outputs, then the pointwise rows at T with the control at T, then the nodewise
+    rows, functions of z alone)."""
     lay = fs.layout
     n, p, fam = lay.problem.n, lay.grid.p, lay.grid.family
     yp, z, data, w = ca.SX.sym("y", ny), ca.SX.sym("z", lay.n), ca.SX.sym("data", fs.n_data), ca.SX.sym("w", fs.n_w)
-    sigma, lam = ca.SX.sym("sigma"), ca.SX.sym("lam", len(fs.outputs) - 1 + len(fs.pointwise))
+    sigma = ca.SX.sym("sigma")
+    lam = ca.SX.sym("lam", len(fs.outputs) - 1 + len(fs.pointwise) + fs.node_count * len(fs.nodewise))
     sig, _, params = lay.split(z, data[n])
     e = z[lay.slices["extra"]]
     F = _output_function(fs)(yp[n], yp[:n], params, w, e, yp[n + 1:], data[n + 1:], data[n],
@@ -145,6 +152,7 @@ def _terminal_hessian(fs: FunctionalSet, ny: int) -> ca.Function:
     pw_f = _pointwise_function(fs)
     if pw_f is not None:
         F = ca.vertcat(F, pw_f(yp[n], yp[:n], fam.stage(sig[p - 1], sig[fam.right_index(p - 1)], 1.0), params, w, e))
+    F = ca.vertcat(F, nodewise_rows(fs, ca.horzcat(*[ca.vec(s) for s in sig]), params, w, e))
     L = sigma * F[0] + (ca.dot(lam, F[1:]) if F.numel() > 1 else 0)
     H = ca.hessian(L, ca.vertcat(yp, z))[0]
     return ca.Function("phi", [yp, z, data, w, sigma, lam], [ca.gradient(L, yp), H])

@@ -34,7 +34,8 @@ import casadi as ca
 import numpy as np
 
 from .errors import OptionsError
-from .evaluate import _at_waypoints, _interval_columns, _interval_function, _output_function, _point_function
+from .evaluate import (_at_waypoints, _interval_columns, _interval_function, _output_function, _point_function,
+                       nodewise_rows)
 from .evaluate import _pointwise_function, _step_function
 from .integrate import tableau
 from .nlp.base import NLP, NLPBackend, NLPResult, NLPStatus, fixed_result, locate_nonfinite
@@ -52,7 +53,7 @@ _LIFTED: dict = {}   # structure key of the single-shooting evaluator -> {"F", "
 
 def _lifted_functions(fs) -> dict:
     """{"F": F(ζ, data, w) of the lifted NLP, "graph": (ζ, data, w, F), "seconds"}, ζ = (z, X_1 … X_{p−1}):
-    the single-shooting functionals (outputs, then pointwise rows), then the continuity rows.
+    the single-shooting functionals (outputs, then pointwise rows, then nodewise rows), then the continuity rows.
 
     One MX graph over the interval function (SX, m RK steps) mapped over the p intervals: it
     builds in milliseconds, and CasADi differentiates it interval by interval (the derivatives of
@@ -80,7 +81,7 @@ def _lifted_functions(fs) -> dict:
     if pw_f is not None:   # the pointwise rows, as in single shooting: every stage point, then T
         u_end = fam.stage(S[:, p - 1], S[:, fam.right_index(p - 1)], 1.0)
         F = ca.vertcat(F, ca.vec(out[1]), pw_f(yN[n], yN[:n], u_end, params, w, e))
-    F = ca.vertcat(F, ca.vec(ends[:n, : p - 1] - X))
+    F = ca.vertcat(F, nodewise_rows(fs, S, params, w, e), ca.vec(ends[:n, : p - 1] - X))
     fun = ca.Function("F_ms", [zeta, data, w], [F])
     return {"F": fun, "graph": (zeta, data, w, F), "seconds": time.perf_counter() - start}
 

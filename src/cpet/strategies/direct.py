@@ -1,4 +1,5 @@
-"""The Direct strategy: problems without continuous inequality constraints, one NLP solve."""
+"""The Direct strategy: problems without continuous inequality constraints (or with constraints on
+the control alone, imposed at the control nodes: ``cpet.control_constraints``), one NLP solve."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control_constraints import continuous, impose
 from ..errors import OptionsError
 from ..functionals import FunctionalSet
 from .base import Context, Outcome, Strategy, judge, step_record
@@ -31,14 +33,19 @@ class Direct(Strategy):
     max_corrections: int = 4
 
     def functionals(self, layout) -> FunctionalSet:
-        if layout.problem.path:
-            names = [g.name for g in layout.problem.path]
+        """The cost and the standard constraints; a constraint on the control alone as rows at the
+        control nodes (``cpet.control_constraints``), the only continuous constraints it takes."""
+        pb = layout.problem
+        left = continuous(pb, layout.family)
+        if left:
+            names = [pb.path[i].name for i in left]
             raise OptionsError(
                 f"strategy: the problem has continuous constraints {names}; 'direct' has no way to impose them. "
                 "Use strategy='exact-penalty', 'penalty', 'transcription' or 'pointwise'."
             )
         fs, J = base_functionals(layout)
         fs.set_objective(J)
+        impose(fs, fs.path_exprs())
         return fs
 
     def run(self, ctx: Context) -> Outcome:

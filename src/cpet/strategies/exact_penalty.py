@@ -53,6 +53,7 @@ from ..functionals import FunctionalSet
 from .base import budget, number
 from .continuation import ContinuationStrategy
 from .exact_penalty_printed import run_printed
+from ..control_constraints import impose
 from .margins import Margins
 
 __all__ = ["ExactPenalty"]
@@ -132,7 +133,7 @@ class ExactPenalty(ContinuationStrategy):
         eps, delta = fs.e[0], fs.w[0]
         alpha = fs.w[len(names) - 1] if printed else self.alpha
         Delta = 0
-        for g, expr in zip(pb.path, Margins.exprs(fs, self.margin_offset(pb))):
+        for _, g, expr in impose(fs, Margins.exprs(fs, self.margin_offset(pb))):
             shifted = ca.fmax(0, expr - eps ** self.gamma * self.W)
             Delta = Delta + fs.integral(shifted ** 2, f"Delta[{g.name}]", measure="s")
         fs.add_standard_constraints()

@@ -22,6 +22,7 @@ import numpy as np
 from .base import budget, number
 from .continuation import ContinuationStrategy, curable_violations
 from .direct import base_functionals
+from ..control_constraints import impose
 from .margins import Margins
 from .smoothing import smoothed
 
@@ -59,7 +60,7 @@ class Penalty(ContinuationStrategy):
         names = ("eps", "gamma", *[f"eta[{g.name}]" for g in pb.path])
         fs, J = base_functionals(layout, n_w=2 + len(pb.path), w_names=names)
         penalty = 0
-        for g, expr in zip(pb.path, Margins.exprs(fs, self.margin_offset(pb))):
+        for _, g, expr in impose(fs, Margins.exprs(fs, self.margin_offset(pb))):
             penalty = penalty + fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]", measure="s")
         fs.set_objective(J + fs.w[1] * penalty)
         return fs

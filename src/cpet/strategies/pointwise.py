@@ -48,6 +48,7 @@ from .base import (Context, Outcome, Strategy, budget, classify, judge, number, 
                    step_record, stopped)
 from .defect import corrected_targets
 from .direct import base_functionals
+from ..control_constraints import impose
 from .margins import Margins
 
 __all__ = ["Pointwise"]
@@ -93,7 +94,7 @@ class Pointwise(Strategy):
                                "use strategy='direct'.")
         fs, J = base_functionals(layout, n_w=len(pb.path), w_names=[f"eta[{g.name}]" for g in pb.path])
         fs.set_objective(J)
-        for g, expr in zip(pb.path, Margins.exprs(fs, self.margin_offset(pb))):
+        for _, g, expr in impose(fs, Margins.exprs(fs, self.margin_offset(pb))):
             fs.add_pointwise(f"pointwise[{g.name}]", expr)
         return fs
 

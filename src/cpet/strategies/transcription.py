@@ -23,6 +23,7 @@ import numpy as np
 from .base import budget, number
 from .continuation import ContinuationStrategy, curable_violations
 from .direct import base_functionals
+from ..control_constraints import impose
 from .margins import Margins
 from .smoothing import smoothed
 
@@ -64,7 +65,7 @@ class Transcription(ContinuationStrategy):
         names = ("eps", *[f"gamma[{g.name}]" for g in pb.path], *[f"eta[{g.name}]" for g in pb.path])
         fs, J = base_functionals(layout, n_w=1 + 2 * k, w_names=names)
         fs.set_objective(J)
-        for i, (g, expr) in enumerate(zip(pb.path, Margins.exprs(fs, self.margin_offset(pb)))):
+        for i, g, expr in impose(fs, Margins.exprs(fs, self.margin_offset(pb))):
             q = fs.integral(smoothed(expr, fs.w[0]), f"L_eps[{g.name}]", measure="s")
             fs.add(f"transcribed[{g.name}]", q - fs.w[1 + i], -np.inf, 0.0)
         return fs

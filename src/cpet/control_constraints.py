@@ -1,0 +1,53 @@
+"""Continuous constraints on the control alone, imposed exactly at the control nodes.
+
+A continuous constraint g(t, x, u, p) ≤ 0 that depends on neither t nor x (a thrust magnitude
+u1² + u2² − 1 ≤ 0, a shared budget u1 + u2 − c ≤ 0) holds at every instant exactly when it holds
+at every value the control takes.  With piecewise-constant controls u(t) = σ_k on interval k
+(3.11), g(u(t), p) ≤ 0 for all t is the same as g(σ_k, p) ≤ 0 for k = 1..p: p algebraic NLP rows
+(``FunctionalSet.add_nodewise``) instead of a continuous constraint, so no smoothing, penalty or
+continuation is needed for it and no margin: the bounds on σ of (3.12) are the special case
+g = u − u_max.  A piecewise-linear control runs between neighbouring nodes, where the node rows
+are exact only for g affine in u (g along the segment is then affine, its largest value at an
+end); a constraint nonlinear in u stays continuous there.
+
+verify() checks every constraint, these included, on its dense grid as before.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from . import trace
+
+__all__ = ["at_nodes", "continuous", "node_imposed"]
+
+
+def node_imposed(problem, family, g) -> bool:
+    """Whether the continuous constraint ``g`` is imposed exactly at the control nodes (module docstring)."""
+    t, x, u, p = ca.SX.sym("t"), ca.SX.sym("x", problem.n), ca.SX.sym("u", problem.r), ca.SX.sym("p", len(problem.params))
+    expr = trace.symbolic(g.fun, (t, trace.as_array(x), trace.as_array(u), trace.as_array(p)), 1, f"path[{g.name}]")
+    if ca.depends_on(expr, ca.vertcat(t, x)) or not ca.depends_on(expr, u):
+        return False
+    return family.name == "constant" or not ca.depends_on(ca.jacobian(expr, u), u)
+
+
+def at_nodes(problem, family) -> list[int]:
+    """Indices of the path constraints imposed at the control nodes."""
+    return [i for i, g in enumerate(problem.path) if node_imposed(problem, family, g)]
+
+
+def continuous(problem, family) -> list[int]:
+    """Indices of the path constraints that need a continuous treatment (the others: ``at_nodes``)."""
+    nodes = set(at_nodes(problem, family))
+    return [i for i in range(len(problem.path)) if i not in nodes]
+
+
+def impose(fs, exprs: list) -> list[tuple]:
+    """Add the node-imposed constraints' expressions ``exprs[i]`` (one per path constraint, margins
+    included) to ``fs`` as nodewise rows ``expr ≤ 0``; return (i, g_i, exprs[i]) of the others, for
+    the strategy's continuous treatment."""
+    pb = fs.layout.problem
+    nodes = set(at_nodes(pb, fs.layout.family))
+    for i in sorted(nodes):
+        fs.add_nodewise(f"nodes[{pb.path[i].name}]", exprs[i])
+    return [(i, g, exprs[i]) for i, g in enumerate(pb.path) if i not in nodes]

@@ -33,8 +33,12 @@ def test_a_constraint_on_the_control_alone_is_imposed_at_the_nodes():
                       PathConstraint("mixed", lambda t, x, u, p: u[0] + x[0] / 6),
                       PathConstraint("timed", lambda t, x, u, p: u[0] - t)])
     assert at_nodes(pb, family("constant")) == [0, 1] and continuous(pb, family("constant")) == [2, 3, 4]
-    # a piecewise-linear control runs between nodes: only a constraint affine in u is exact there
-    assert at_nodes(pb, family("linear")) == [1]
+    # a piecewise-linear control runs between nodes: exact there for g convex along the segment (affine, or a
+    # quadratic with a constant positive semidefinite Hessian); a concave or non-quadratic one stays continuous
+    assert at_nodes(pb, family("linear")) == [0, 1]
+    other = thrust(path=[PathConstraint("concave", lambda t, x, u, p: 1.0 - u[0] ** 2 - u[1] ** 2),
+                         PathConstraint("quartic", lambda t, x, u, p: u[0] ** 4 - 0.5)])
+    assert at_nodes(other, family("linear")) == [] and at_nodes(other, family("constant")) == [0, 1]
     assert node_imposed(zoo.get("orbit-raising").problem(), family("constant"),
                         zoo.get("orbit-raising").problem().path[0])
 
@@ -103,8 +107,18 @@ def test_orbit_raising_reaches_the_independent_collocation_value():
     assert sol.max_violation <= 1e-9
 
 
+def test_a_piecewise_linear_control_meets_a_convex_constraint_between_its_nodes():
+    """With family="linear" the disc u1² + u2² ≤ 1 holds between the nodes because it holds at them (the
+    chord of a convex set stays inside): the same analytic optimum 1 + √2, verified on the dense grid."""
+    sol = solve(thrust(), ControlGrid(p=4, family="linear"), "direct")
+    assert sol.success, sol.message
+    assert sol.cost == pytest.approx(-1.0 - np.sqrt(2.0), rel=1e-8)
+    assert sol.verification.constraints["disc"].max <= 1e-9
+
+
 def test_direct_names_the_constraints_it_cannot_impose():
-    with pytest.raises(OptionsError, match=r"\['disc'\].*'pointwise'"):
-        solve(thrust(), ControlGrid(p=4, family="linear"), "direct")        # nonlinear in u: continuous there
+    quartic = thrust(path=[PathConstraint("quartic", lambda t, x, u, p: u[0] ** 4 + u[1] ** 4 - 1.0)])
+    with pytest.raises(OptionsError, match=r"\['quartic'\].*'pointwise'"):
+        solve(quartic, ControlGrid(p=4, family="linear"), "direct")        # not quadratic: continuous there
     with pytest.raises(OptionsError, match=r"\['bryson'\]"):
         solve(thrust(path=[PathConstraint("bryson", lambda t, x, u, p: x[0] - 1.1)]), ControlGrid(p=4), "direct")

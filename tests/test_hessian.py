@@ -30,6 +30,7 @@ def inlined_hessian(ev):
     ("bryson-denham", True, "pointwise", "linear"),      # pointwise rows at every stage point and at T
     ("bryson-denham", False, "pointwise", "constant"),
     ("orbit-raising", True, None, "constant"),           # nodewise rows: u1² + u2² ≤ 1 at every control node
+    ("orbit-raising", False, None, "linear"),            # ... at the p + 1 nodes of a piecewise-linear control
     ("orbit-raising", False, "pointwise", "constant"),   # nodewise rows with pointwise rows (none: no other constraint)
 ])
 def test_matches_the_inlined_hessian(name, time_scaling, strategy, family, p=5):

@@ -7,8 +7,9 @@ at every value the control takes.  With piecewise-constant controls u(t) = σ_k 
 (``FunctionalSet.add_nodewise``) instead of a continuous constraint, so no smoothing, penalty or
 continuation is needed for it and no margin: the bounds on σ of (3.12) are the special case
 g = u − u_max.  A piecewise-linear control runs between neighbouring nodes, where the node rows
-are exact only for g affine in u (g along the segment is then affine, its largest value at an
-end); a constraint nonlinear in u stays continuous there.
+are exact when g is convex along the segment, its largest value then at an end: cpet takes g
+affine in u, or quadratic in u with a constant positive semidefinite Hessian (u1² + u2² − 1);
+any other constraint nonlinear in u stays continuous there.
 
 verify() checks every constraint, these included, on its dense grid as before.
 """
@@ -16,6 +17,7 @@ verify() checks every constraint, these included, on its dense grid as before.
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 from . import trace
 
@@ -28,7 +30,16 @@ def node_imposed(problem, family, g) -> bool:
     expr = trace.symbolic(g.fun, (t, trace.as_array(x), trace.as_array(u), trace.as_array(p)), 1, f"path[{g.name}]")
     if ca.depends_on(expr, ca.vertcat(t, x)) or not ca.depends_on(expr, u):
         return False
-    return family.name == "constant" or not ca.depends_on(ca.jacobian(expr, u), u)
+    return family.name == "constant" or _convex_quadratic(expr, u, p)
+
+
+def _convex_quadratic(expr, u, p) -> bool:
+    """Whether ``expr`` is affine in u, or quadratic with a constant positive semidefinite Hessian."""
+    H = ca.hessian(expr, u)[0]
+    if ca.depends_on(H, ca.vertcat(u, p)):
+        return False
+    values = np.linalg.eigvalsh(np.asarray(ca.evalf(H), dtype=float)) if H.nnz() else np.zeros(1)
+    return bool(values.min() >= -1e-12 * max(1.0, np.abs(values).max()))
 
 
 def at_nodes(problem, family) -> list[int]:

@@ -74,16 +74,22 @@ def test_single_start_and_random_starts_are_recorded():
 
 
 def test_fallback_start_from_the_least_violating_constant():
-    """The zoo's moon lander from thrust 0 (its lower bound): free fall, the NLP cannot move; the pipeline
-    starts again from the constant thrust that violates the landing conditions least."""
+    """The zoo's hanging chain from slope 0: the length's derivative d√(1 + u²)/du vanishes there, the NLP
+    cannot move; the pipeline starts again from the constant slope that violates the end conditions least,
+    and reaches the independent collocation value of the same 20 intervals (zoo_reference.json, 1e-6)."""
+    import json
+    from pathlib import Path
+
     from cpet.guess import pick_constant
     from cpet.zoo import get
 
-    entry = get("moon-lander")
+    entry = get("hanging-chain")
     c, merit = pick_constant(entry.problem())
-    assert 0 < c[0] < 1.227 and merit < 1.0
+    assert c[0] != 0.0 and merit < 3.0                     # 3: the end conditions' violation at slope 0
     sol = solve(entry.problem(), ControlGrid(p=entry.P))
-    assert sol.success and abs(sol.cost - entry.published) <= 1e-4 * entry.published   # analytic 1.4203126
+    stored = Path(__file__).parents[1] / "benchmarks" / "results" / "zoo_reference.json"
+    ref = json.loads(stored.read_text())["problems"]["hanging-chain"]["resimulated_cost"]
+    assert sol.success and sol.cost == pytest.approx(ref, rel=1e-6)
     assert [s.label for s in sol.starts if s.chosen][0].startswith("guess-")
 
 

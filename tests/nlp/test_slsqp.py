@@ -76,3 +76,27 @@ def test_restarts_share_the_iteration_limit():
     assert res.nit <= 4
     unlimited = SLSQP(objective_scale=1.0).solve(nlp())
     assert unlimited.success and unlimited.nit > 4                  # the limit, not the problem, stopped it
+
+
+def test_an_objective_that_vanishes_at_the_start_is_scaled_by_its_gradient():
+    """The zoo's moon lander from thrust 0: fuel ∫thrust is 0 there.  Divided by |F0(z0)| the objective was
+    multiplied by 1e6 and SLSQP's line search failed at once; scaled by its gradient, the time-scaled start
+    itself reaches the analytic optimum J* = 1.4203126 (zoo.analytic.moon_lander_optimum, 1e-6)."""
+    from cpet import ControlGrid, solve
+    from cpet.zoo import analytic, get
+
+    sol = solve(get("moon-lander").problem(), ControlGrid(p=20), starts="single")
+    assert sol.success
+    assert sol.cost == pytest.approx(analytic.moon_lander_optimum()[0], rel=1e-6)
+
+
+def test_a_vanishing_objective_is_not_stopped_far_from_its_optimum():
+    """ẋ = u1 + u2 from 0, maximize x(1) with u1² + u2² ≤ 1: J = −x(1) is 0 at the start and −√2 at the
+    optimum (analytic).  A factor of 1e6 made SLSQP stop "successfully" at 0."""
+    from cpet import ControlGrid, PathConstraint, Problem, solve
+
+    pb = Problem(states=["x"], controls=["u1", "u2"], dynamics=lambda t, x, u, p: [u[0] + u[1]], x0=[0.0], T=1.0,
+                 control_bounds=(-1.0, 1.0), terminal_cost=lambda T_, x, p: -x[0],
+                 path=[PathConstraint("disc", lambda t, x, u, p: u[0] ** 2 + u[1] ** 2 - 1.0)])
+    sol = solve(pb, ControlGrid(p=4, time_scaling=False), "direct")
+    assert sol.success and sol.cost == pytest.approx(-np.sqrt(2.0), rel=1e-8)

@@ -151,9 +151,9 @@ def _compare(name, reference, guess=None):
 
 @pytest.mark.parametrize("name", ANALYTIC)
 def test_cpet_equal_intervals_default_matches_reference(name, reference):
-    """Plain ``solve(problem, ControlGrid(p=P, time_scaling=False))``.  Moon lander (thrust 0: free fall)
-    and hanging chain (slope 0: d√(1+u²)/du = 0) do not open from the default guess; the start pipeline
-    repeats them from the constant control that violates the constraints least."""
+    """Plain ``solve(problem, ControlGrid(p=P, time_scaling=False))``.  Hanging chain (slope 0:
+    d√(1+u²)/du = 0) does not open from the default guess; the start pipeline repeats it from the constant
+    control that violates the constraints least."""
     _compare(name, reference)
 
 

@@ -123,6 +123,11 @@ def _positive(owner, name, value, integer=False):
     return int(value) if integer else float(value)
 
 
+#: ``objective_scale="auto"``: an objective below this share of its start's largest scaled gradient entry
+#: counts as vanishing there, and the gradient sets its magnitude (SLSQP's class docstring).
+VANISHING = 1e-2
+
+
 @dataclass(frozen=True, repr=False)
 class SLSQP(NLPBackend):
     """scipy's SLSQP with exact gradients from the Evaluator.
@@ -132,8 +137,12 @@ class SLSQP(NLPBackend):
     ftol : SLSQP's stopping tolerance on the (scaled) objective.
     maxiter : iteration limit (2000: a time-scaled problem on 50 intervals, 100 decisions, needs 500–800
         SLSQP iterations on the zoo's van-der-pol and hypersensitive-linear).
-    objective_scale : "auto" divides the objective by max(|F0(z0)|, 1e-12) clipped to [1e-6, 1e6]
-        (SLSQP's tolerance is absolute), or a number.
+    objective_scale : "auto" divides the objective by its magnitude at the start, |F0(z0)|, the factor
+        clipped to [1e-6, 1e6] (SLSQP's tolerance is absolute), or a number.  Where the objective
+        (nearly) vanishes at the start, |F0(z0)| < VANISHING·g with g = ‖D ∇F0(z0)‖∞ the change a step
+        of the typical magnitudes D makes, g is the magnitude instead (a fuel cost from zero thrust:
+        divided by |F0(z0)| = 0 the factor was 1e6, at which SLSQP's line search failed at once on the
+        zoo's moon lander, or stopped "successfully" at a point far from optimal).
     restarts, radius : when a trial point of SLSQP's line search makes the functionals NaN or
         inf (a trajectory that blows up), SLSQP cannot back off by itself.  The solve restarts
         from the best iterate inside the box |z − z_best| ≤ radius·(typical z), up to
@@ -218,12 +227,12 @@ class SLSQP(NLPBackend):
         D = nlp.typical()
         z0 = np.clip(np.asarray(nlp.z0, dtype=float), nlp.lbz, nlp.ubz)
         try:
-            F0, _ = fj(z0)
+            F0, J0 = fj(z0)
         except NumericalFailure as exc:  # already NaN at the initial guess: nothing to iterate from
             where = locate_nonfinite(nlp, exc.z)
             return best.result(NLPStatus.NUMERICAL, f"NaN or inf in the functionals at the initial guess: {where}",
                                counts["nit"], ev), True
-        scale = self._scale(F0[0])
+        scale = self._scale(F0[0], J0[0] * D)
         cons, bounds = _constraints(nlp, D, lambda c: fj(c * D))
 
         def on_iter(ck, *_):
@@ -251,10 +260,13 @@ class SLSQP(NLPBackend):
         status = NLPStatus.CONVERGED if res.success else (NLPStatus.MAX_ITER if res.status == 9 else NLPStatus.FAILED)
         return NLPResult(z, float(F[0]), status, str(res.message), int(res.nit), ev.nfev, ev.njev), False
 
-    def _scale(self, f0: float) -> float:
+    def _scale(self, f0: float, scaled_gradient: np.ndarray) -> float:
+        """The objective's factor: ``objective_scale``, or with "auto" the class docstring's rule."""
         if self.objective_scale != "auto":
             return float(self.objective_scale)
-        return float(np.clip(1.0 / max(abs(f0), 1e-12), 1e-6, 1e6))
+        g = float(np.max(np.abs(scaled_gradient), initial=0.0))
+        magnitude = g if abs(f0) < VANISHING * g else abs(f0)
+        return float(np.clip(1.0 / max(magnitude, 1e-12), 1e-6, 1e6))
 
 
 def _constraints(nlp: NLP, D: np.ndarray, G) -> tuple[list, list]:

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import trace
 
-__all__ = ["at_nodes", "continuous", "node_imposed"]
+__all__ = ["at_nodes", "continuous", "impose", "node_imposed"]
 
 
 def node_imposed(problem, family, g) -> bool:

@@ -48,12 +48,12 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
+from ..control_constraints import impose
 from ..errors import OptionsError
 from ..functionals import FunctionalSet
 from .base import budget, number
 from .continuation import ContinuationStrategy
 from .exact_penalty_printed import run_printed
-from ..control_constraints import impose
 from .margins import Margins
 
 __all__ = ["ExactPenalty"]

@@ -19,10 +19,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..control_constraints import impose
 from .base import budget, number
 from .continuation import ContinuationStrategy, curable_violations
 from .direct import base_functionals
-from ..control_constraints import impose
 from .margins import Margins
 from .smoothing import smoothed
 

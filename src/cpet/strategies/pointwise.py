@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control_constraints import impose
 from ..errors import OptionsError
 from ..records import Action
 from ..solution import Status
@@ -48,7 +49,6 @@ from .base import (Context, Outcome, Strategy, budget, classify, judge, number, 
                    step_record, stopped)
 from .defect import corrected_targets
 from .direct import base_functionals
-from ..control_constraints import impose
 from .margins import Margins
 
 __all__ = ["Pointwise"]

@@ -124,8 +124,11 @@ def _positive(owner, name, value, integer=False):
 
 
 #: ``objective_scale="auto"``: an objective below this share of its start's largest scaled gradient entry
-#: counts as vanishing there, and the gradient sets its magnitude (SLSQP's class docstring).
-VANISHING = 1e-2
+#: counts as zero there, and the gradient sets its magnitude (SLSQP's class docstring).  At 1e-2 the rule
+#: also caught outer steps of the exact penalty, whose ε-gradient is large (|F0|/g from 2e-4 to 9e-3 on
+#: bryson-denham and rayleigh-mixed), and moved their results: only a start where the objective is
+#: (nearly) zero is meant.
+VANISHING = 1e-6
 
 
 @dataclass(frozen=True, repr=False)
@@ -139,7 +142,7 @@ class SLSQP(NLPBackend):
         SLSQP iterations on the zoo's van-der-pol and hypersensitive-linear).
     objective_scale : "auto" divides the objective by its magnitude at the start, |F0(z0)|, the factor
         clipped to [1e-6, 1e6] (SLSQP's tolerance is absolute), or a number.  Where the objective
-        (nearly) vanishes at the start, |F0(z0)| < VANISHING·g with g = ‖D ∇F0(z0)‖∞ the change a step
+        vanishes at the start, |F0(z0)| < VANISHING·g with g = ‖D ∇F0(z0)‖∞ the change a step
         of the typical magnitudes D makes, g is the magnitude instead (a fuel cost from zero thrust:
         divided by |F0(z0)| = 0 the factor was 1e6, at which SLSQP's line search failed at once on the
         zoo's moon lander, or stopped "successfully" at a point far from optimal).

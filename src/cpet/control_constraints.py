@@ -11,7 +11,7 @@ are exact when g is convex along the segment, its largest value then at an end: 
 affine in u, or quadratic in u with a constant positive semidefinite Hessian (u1² + u2² − 1);
 any other constraint nonlinear in u stays continuous there.
 
-verify() checks every constraint, these included, on its dense grid as before.
+verify() checks every constraint, these included, on its dense grid.
 """
 
 from __future__ import annotations

@@ -79,9 +79,9 @@ def test_restarts_share_the_iteration_limit():
 
 
 def test_an_objective_that_vanishes_at_the_start_is_scaled_by_its_gradient():
-    """The zoo's moon lander from thrust 0: fuel ∫thrust is 0 there.  Divided by |F0(z0)| the objective was
-    multiplied by 1e6 and SLSQP's line search failed at once; scaled by its gradient, the time-scaled start
-    itself reaches the analytic optimum J* = 1.4203126 (zoo.analytic.moon_lander_optimum, 1e-6)."""
+    """The zoo's moon lander from thrust 0: fuel ∫thrust is 0 there, and the factor 1/|F0(z0)| (clipped at
+    1e6) makes SLSQP's line search fail at once; scaled by its gradient, the time-scaled start itself
+    reaches the analytic optimum J* = 1.4203126 (zoo.analytic.moon_lander_optimum, 1e-6)."""
     from cpet import ControlGrid, solve
     from cpet.zoo import analytic, get
 
@@ -92,7 +92,7 @@ def test_an_objective_that_vanishes_at_the_start_is_scaled_by_its_gradient():
 
 def test_a_vanishing_objective_is_not_stopped_far_from_its_optimum():
     """ẋ = u1 + u2 from 0, maximize x(1) with u1² + u2² ≤ 1: J = −x(1) is 0 at the start and −√2 at the
-    optimum (analytic).  A factor of 1e6 made SLSQP stop "successfully" at 0."""
+    optimum (analytic).  At the factor 1e6 SLSQP stops "successfully" near the start."""
     from cpet import ControlGrid, PathConstraint, Problem, solve
 
     pb = Problem(states=["x"], controls=["u1", "u2"], dynamics=lambda t, x, u, p: [u[0] + u[1]], x0=[0.0], T=1.0,

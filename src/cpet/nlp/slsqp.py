@@ -124,9 +124,9 @@ def _positive(owner, name, value, integer=False):
 
 
 #: ``objective_scale="auto"``: an objective below this share of its start's largest scaled gradient entry
-#: counts as zero there, and the gradient sets its magnitude (SLSQP's class docstring).  At 1e-2 the rule
-#: also caught outer steps of the exact penalty, whose ε-gradient is large (|F0|/g from 2e-4 to 9e-3 on
-#: bryson-denham and rayleigh-mixed), and moved their results: only a start where the objective is
+#: counts as zero there, and the gradient sets its magnitude (SLSQP's class docstring).  A share of 1e-2
+#: would also catch outer steps of the exact penalty, whose ε-gradient is large (|F0|/g from 2e-4 to 9e-3
+#: on bryson-denham and rayleigh-mixed), and move their results: only a start where the objective is
 #: (nearly) zero is meant.
 VANISHING = 1e-6
 
@@ -144,8 +144,8 @@ class SLSQP(NLPBackend):
         clipped to [1e-6, 1e6] (SLSQP's tolerance is absolute), or a number.  Where the objective
         vanishes at the start, |F0(z0)| < VANISHING·g with g = ‖D ∇F0(z0)‖∞ the change a step
         of the typical magnitudes D makes, g is the magnitude instead (a fuel cost from zero thrust:
-        divided by |F0(z0)| = 0 the factor was 1e6, at which SLSQP's line search failed at once on the
-        zoo's moon lander, or stopped "successfully" at a point far from optimal).
+        |F0(z0)| = 0 would give the factor 1e6, at which SLSQP's line search fails at once on the zoo's
+        moon lander, or stops "successfully" at a point far from optimal).
     restarts, radius : when a trial point of SLSQP's line search makes the functionals NaN or
         inf (a trajectory that blows up), SLSQP cannot back off by itself.  The solve restarts
         from the best iterate inside the box |z − z_best| ≤ radius·(typical z), up to

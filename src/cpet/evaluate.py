@@ -285,13 +285,15 @@ def _nodewise_function(fs: FunctionalSet) -> ca.Function | None:
     return ca.Function("nodewise", [fs.u, fs.p, fs.w, fs.e], [ca.vertcat(*[o.expr for o in fs.nodewise])])
 
 
-def nodewise_rows(fs: FunctionalSet, S, params, w, e):
-    """The nodewise rows at every control node, node by node (S: r × n_nodes, SX or MX), or an
+def nodewise_rows(fs: FunctionalSet, z, w):
+    """The nodewise rows at every control node, node by node, from the decisions z (SX or MX), or an
     empty column without nodewise expressions."""
     nd_f = _nodewise_function(fs)
     if nd_f is None:
-        return type(S)(0, 1)
-    return ca.vec(nd_f.map(S.shape[1])(S, params, w, e))
+        return type(z)(0, 1)
+    lay = fs.layout
+    S = ca.reshape(z[lay.slices["sigma"]], lay.problem.r, lay.n_nodes)    # σ_k as columns
+    return ca.vec(nd_f.map(lay.n_nodes)(S, z[lay.slices["params"]], w, z[lay.slices["extra"]]))
 
 
 def _path_function(fs: FunctionalSet) -> ca.Function:
@@ -342,7 +344,7 @@ def _compile(fs: FunctionalSet) -> _Compiled:
     if pw_f is not None:   # the pointwise rows: every stage point, then T with the control at T
         u_end = fam.stage(sigma[p - 1], sigma[fam.right_index(p - 1)], 1.0)
         F = ca.vertcat(F, *points, pw_f(y[n], y[:n], u_end, params, w, e))
-    F = ca.vertcat(F, nodewise_rows(fs, ca.horzcat(*[ca.vec(s) for s in sigma]), params, w, e))
+    F = ca.vertcat(F, nodewise_rows(fs, z, w))
     fun = ca.Function("F", [z, data, w], [F])
 
     step_path = _step_path_function(step_f, path_f, n)
@@ -487,5 +489,5 @@ def _mapped_functions(fs: FunctionalSet) -> dict[str, ca.Function]:
     if pw_f is not None:   # as in ``_compile``: the stage points interval by interval, then T
         u_end = grid.family.stage(S[:, p - 1], S[:, grid.family.right_index(p - 1)], 1.0)
         F = ca.vertcat(F, ca.vec(swept[1]), pw_f(yN[n], yN[:n], u_end, params, w, e))
-    F = ca.vertcat(F, nodewise_rows(fs, S, params, w, e))
+    F = ca.vertcat(F, nodewise_rows(fs, z, w))
     return {"F": ca.Function("F", [z, data, w], [F]), "FJ": ca.Function("FJ", [z, data, w], [F, ca.jacobian(F, z)])}

@@ -152,7 +152,7 @@ def _terminal_hessian(fs: FunctionalSet, ny: int) -> ca.Function:
     pw_f = _pointwise_function(fs)
     if pw_f is not None:
         F = ca.vertcat(F, pw_f(yp[n], yp[:n], fam.stage(sig[p - 1], sig[fam.right_index(p - 1)], 1.0), params, w, e))
-    F = ca.vertcat(F, nodewise_rows(fs, ca.horzcat(*[ca.vec(s) for s in sig]), params, w, e))
+    F = ca.vertcat(F, nodewise_rows(fs, z, w))
     L = sigma * F[0] + (ca.dot(lam, F[1:]) if F.numel() > 1 else 0)
     H = ca.hessian(L, ca.vertcat(yp, z))[0]
     return ca.Function("phi", [yp, z, data, w, sigma, lam], [ca.gradient(L, yp), H])

@@ -81,7 +81,7 @@ def _lifted_functions(fs) -> dict:
     if pw_f is not None:   # the pointwise rows, as in single shooting: every stage point, then T
         u_end = fam.stage(S[:, p - 1], S[:, fam.right_index(p - 1)], 1.0)
         F = ca.vertcat(F, ca.vec(out[1]), pw_f(yN[n], yN[:n], u_end, params, w, e))
-    F = ca.vertcat(F, nodewise_rows(fs, S, params, w, e), ca.vec(ends[:n, : p - 1] - X))
+    F = ca.vertcat(F, nodewise_rows(fs, z, w), ca.vec(ends[:n, : p - 1] - X))
     fun = ca.Function("F_ms", [zeta, data, w], [F])
     return {"F": fun, "graph": (zeta, data, w, F), "seconds": time.perf_counter() - start}
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control_constraints import continuous, impose
+from ..control_constraints import impose
 from ..errors import OptionsError
 from ..functionals import FunctionalSet
 from .base import Context, Outcome, Strategy, judge, step_record
@@ -35,17 +35,15 @@ class Direct(Strategy):
     def functionals(self, layout) -> FunctionalSet:
         """The cost and the standard constraints; a constraint on the control alone as rows at the
         control nodes (``cpet.control_constraints``), the only continuous constraints it takes."""
-        pb = layout.problem
-        left = continuous(pb, layout.family)
+        fs, J = base_functionals(layout)
+        fs.set_objective(J)
+        left = impose(fs, fs.path_exprs())
         if left:
-            names = [pb.path[i].name for i in left]
+            names = [g.name for _, g, _ in left]
             raise OptionsError(
                 f"strategy: the problem has continuous constraints {names}; 'direct' has no way to impose them. "
                 "Use strategy='exact-penalty', 'penalty', 'transcription' or 'pointwise'."
             )
-        fs, J = base_functionals(layout)
-        fs.set_objective(J)
-        impose(fs, fs.path_exprs())
         return fs
 
     def run(self, ctx: Context) -> Outcome:

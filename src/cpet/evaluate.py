@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .buffered import BufferedFunction
 from .functionals import FunctionalSet
 from .integrate import step, tableau
 
@@ -136,6 +137,8 @@ class Evaluator:
             self.codegen_seconds = time.perf_counter() - start
         self._fun = self._c.fast.get("F", self._c.fun) if self.codegen else self._c.fun
         self._fun_jac = self._c.fast.get("FJ") if self.codegen else None
+        self._values = BufferedFunction(self._fun, flat=(0,))
+        self._values_and_jacobian: BufferedFunction | None = None
         self.nfev = 0
         self.njev = 0
 
@@ -150,6 +153,14 @@ class Evaluator:
         return self._c.fun
 
     @property
+    def function_and_jacobian(self) -> ca.Function:
+        """(z, data, w) -> (F, dF/dz), the function ``values_and_jacobian`` evaluates: the inlined graph's
+        Jacobian (or its C code), built on first request and shared by every solve of the structure."""
+        if self._fun_jac is None:
+            self._fun_jac = self._c.fun_jac()
+        return self._fun_jac
+
+    @property
     def s_grid(self) -> np.ndarray:
         return self._c.s_grid
 
@@ -161,15 +172,14 @@ class Evaluator:
         passes shifted targets here (the terminal defect correction), nothing is rebuilt.
         """
         self.nfev += 1
-        return np.asarray(self._fun(z, self._data(data), _w(w, self.fs.n_w))).reshape(-1)
+        return self._values(z, self._data(data), _w(w, self.fs.n_w))[0]
 
     def values_and_jacobian(self, z, w=(), data=None) -> tuple[np.ndarray, np.ndarray]:
         """F(z) and dF/dz: one forward sweep and its reverse (costate) sweep."""
         self.njev += 1
-        if self._fun_jac is None:
-            self._fun_jac = self._c.fun_jac()
-        F, J = self._fun_jac(z, self._data(data), _w(w, self.fs.n_w))
-        return np.asarray(F).reshape(-1), np.asarray(J)
+        if self._values_and_jacobian is None:
+            self._values_and_jacobian = BufferedFunction(self.function_and_jacobian, flat=(0,))
+        return self._values_and_jacobian(z, self._data(data), _w(w, self.fs.n_w))
 
     def _data(self, data) -> np.ndarray:
         return self.data if data is None else np.asarray(data, dtype=float)

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..buffered import BufferedFunction
 from .functionals import DiscreteFunctionals
 
 __all__ = ["DiscreteEvaluator", "data_vector"]
@@ -94,6 +95,7 @@ class DiscreteEvaluator:
         self.nfev = 0
         self.njev = 0
         self._ad = None
+        self._calls = {"F": BufferedFunction(self._c.fun, flat=(0,)), "sweep": BufferedFunction(self._c.sweep, flat=(0,))}
 
     @property
     def build_seconds(self) -> float:
@@ -109,13 +111,13 @@ class DiscreteEvaluator:
         """Every NLP function (the functionals g_i(u), (2.13)-(2.15), or the outputs composed of them),
         from the forward recursion only; z = (u(0), ..., u(M−1), e)."""
         self.nfev += 1
-        return np.asarray(self._c.fun(z, self._data(data), self._w(w))).reshape(-1)
+        return self._calls["F"](z, self._data(data), self._w(w))[0]
 
     def values_and_jacobian(self, z, w=(), data=None) -> tuple[np.ndarray, np.ndarray]:
         """(F, dF/dz): the values and the gradients (2.38) of every functional in one call."""
         self.njev += 1
-        F, J, _, _ = self._c.sweep(z, self._data(data), self._w(w))
-        return np.asarray(F).reshape(-1), np.asarray(J)
+        F, J, _, _ = self._calls["sweep"](z, self._data(data), self._w(w))
+        return F, J
 
     # -- on request -------------------------------------------------------------
     def trajectory(self, z, w=(), data=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

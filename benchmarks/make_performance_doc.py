@@ -142,12 +142,16 @@ def _verdict(rows: list[dict]) -> list[str]:
 def _gradient(doc: dict) -> list[str]:
     out = ["## One value-and-gradient call against one forward simulation", "",
            "`python benchmarks/gradient_cost.py --json benchmarks/results/gradient_cost.json` — minimum over batches. Machine: " + _machine(doc) + ".", "",
-           "| problem | p | steps/interval | RK steps | n_z | functionals | build s | forward µs | forward µs/step | value+gradient µs | value+gradient µs/step | ratio |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "The Evaluator's calls go through CasADi's buffer interface; the last two columns time the plain Python call "
+           "of the same compiled functions (arguments and results converted to and from DM).", "",
+           "| problem | p | steps/interval | RK steps | n_z | functionals | build s | forward µs | forward µs/step | value+gradient µs | value+gradient µs/step | ratio | plain call: forward µs | plain call: value+gradient µs |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in doc["rows"]:
         cg = " (C)" if r.get("codegen") else ""
+        plain = (f"{r['forward_plain_seconds'] * 1e6:.0f} | {r['gradient_plain_seconds'] * 1e6:.0f}"
+                 if "forward_plain_seconds" in r else "– | –")
         out.append(f"| {r['problem']}{cg} | {r['p']} | {r['steps_per_interval']} | {r['rk_steps']} | {r['n_z']} | {r['n_functionals']} | {r['build_seconds']:.3f} | "
-                   f"{r['forward_seconds'] * 1e6:.0f} | {r['forward_us_per_step']:.3f} | {r['gradient_seconds'] * 1e6:.0f} | {r['gradient_us_per_step']:.3f} | {r['ratio']:.2f} |")
+                   f"{r['forward_seconds'] * 1e6:.0f} | {r['forward_us_per_step']:.3f} | {r['gradient_seconds'] * 1e6:.0f} | {r['gradient_us_per_step']:.3f} | {r['ratio']:.2f} | {plain} |")
     return out + [""]
 
 

@@ -140,11 +140,13 @@ def test_double_ctrl_c_still_saves(problem_file, tmp_path):
 PIPELINE_SCRIPT = """
 import sys
 from cpet import ControlGrid, solve, zoo
+from cpet.starts import Starts
 
 def step(s):
     print("STEP", s.label, s.step, file=sys.stderr, flush=True)
 
-sol = solve(zoo.get("bryson-denham").problem(), ControlGrid(p=40), callback=step)
+sol = solve(zoo.get("bryson-denham").problem(), ControlGrid(p=40), callback=step,
+            starts=Starts(parallel=sys.argv[1] == "parallel"))
 print("STATUS", sol.status.name, flush=True)
 print("COST", repr(sol.cost), flush=True)
 print("STARTS", [(r.label, r.status, r.cost, r.chosen) for r in sol.starts], flush=True)
@@ -155,7 +157,7 @@ sys.exit(0 if sol.success else 1)
 def test_ctrl_c_between_starts_keeps_the_best_verified_start(tmp_path):
     script = tmp_path / "pipeline.py"
     script.write_text(PIPELINE_SCRIPT)
-    proc = _start([sys.executable, str(script)], tmp_path)
+    proc = _start([sys.executable, str(script), "sequential"], tmp_path)
     lines = _wait_for(proc, "STEP equal")           # the cold start has ended, the equal start runs
     seconds, stdout, stderr = _interrupt(proc)
     assert seconds < DEADLINE, f"{seconds:.2f} s"
@@ -169,6 +171,24 @@ def test_ctrl_c_between_starts_keeps_the_best_verified_start(tmp_path):
     if cold[1] == "SUCCESS":                         # the kept Solution is the cold start's, by value
         assert float(out["COST"]) == pytest.approx(cold[2], rel=0, abs=0)
         assert cold[3]
+
+
+def test_ctrl_c_while_the_cold_start_runs_beside_the_equal_start_ends_both(tmp_path):
+    # Starts.parallel: the cold start runs in a second thread while the equal-interval start runs
+    # in the main one; one Ctrl-C ends both within the deadline, both are recorded, in plan order.
+    script = tmp_path / "pipeline.py"
+    script.write_text(PIPELINE_SCRIPT)
+    proc = _start([sys.executable, str(script), "parallel"], tmp_path)
+    _wait_for(proc, "STEP equal")                     # the equal start has a step; cold is still running
+    seconds, stdout, stderr = _interrupt(proc)
+    assert seconds < DEADLINE, f"{seconds:.2f} s"
+    assert proc.returncode == 1, stderr
+    assert "Traceback" not in stderr, stderr
+    out = dict(line.split(" ", 1) for line in stdout.splitlines() if " " in line)
+    assert out["STATUS"] == "INTERRUPTED"
+    starts = eval(out["STARTS"])                     # noqa: S307 - our own printed list
+    assert [s[0] for s in starts] == ["cold", "equal"], starts
+    assert "INTERRUPTED" in [s[1] for s in starts]
 
 
 VERIFY_SCRIPT = """

@@ -246,8 +246,32 @@ def test_an_interrupt_ends_the_pipeline():
         calls.append(step.label)
         raise KeyboardInterrupt
 
-    sol = solve(double_integrator(), ControlGrid(p=4), callback=stop)
+    sol = solve(double_integrator(), ControlGrid(p=4), callback=stop, starts=Starts(parallel=False))
     assert sol.status is Status.INTERRUPTED and calls == ["cold"]
+
+
+def test_an_interrupt_beside_the_cold_start_ends_it_too():
+    """Starts.parallel: a KeyboardInterrupt in the equal-interval start (this thread) ends the cold start
+    running beside it (its next evaluation raises, ``interrupts.fire``); no warm start follows.
+    bryson-denham's cold start (thousands of SLSQP iterations) is still running when the equal start's
+    first outer step (about 180) ends."""
+    calls = []
+
+    def stop(step):
+        calls.append(step.label)
+        if step.label == "equal":
+            raise KeyboardInterrupt
+
+    sol = solve(cpet_zoo().get("bryson-denham").problem(), ControlGrid(p=20), callback=stop)
+    assert sol.status is Status.INTERRUPTED
+    assert [(r.label, r.status) for r in sol.starts] == [("cold", "INTERRUPTED"), ("equal", "INTERRUPTED")]
+    assert "warm" not in calls
+
+
+def cpet_zoo():
+    from cpet import zoo
+
+    return zoo
 
 
 def test_a_verified_decision_vector_guess_is_not_left_for_a_worse_point():
@@ -280,3 +304,33 @@ def test_a_pipeline_with_no_start_for_its_grid_is_a_clear_error():
     entry = zoo.get("hull-parameter")
     with pytest.raises(OptionsError, match=r"starts: no start applies to this grid"):
         solve(entry.problem(), ControlGrid(p=entry.P, time_scaling=False), starts=Starts(cold=False))
+
+
+def test_parallel_pipeline_runs_the_cold_start_beside_and_returns_the_sequential_solution():
+    # Starts.parallel: the cold start in a second thread while equal and warm run in this one.  The
+    # reference is the same pipeline in sequence: the Solution must be the same bit for bit (z, cost,
+    # iterations, the start records in plan order), and every cold step must come from the other thread.
+    import threading
+
+    from cpet import zoo
+
+    problem = zoo.get("van-der-pol").problem()
+    grid = ControlGrid(p=20)
+    threads: dict = {}
+
+    def where(step):
+        threads.setdefault(step.label, set()).add(threading.current_thread().name)
+
+    sequential = solve(problem, grid, starts=Starts(parallel=False))
+    parallel = solve(problem, grid, starts=Starts(parallel=True), callback=where)
+    assert threads["cold"] == {"cpet-cold-start"} and threads["equal"] == {threading.main_thread().name}
+    assert np.array_equal(parallel.z, sequential.z) and parallel.cost == sequential.cost
+    assert (parallel.status, parallel.nit, parallel.nfev, parallel.njev) == (sequential.status, sequential.nit,
+                                                                           sequential.nfev, sequential.njev)
+    assert [(r.label, r.status, r.cost, r.chosen) for r in parallel.starts] == \
+        [(r.label, r.status, r.cost, r.chosen) for r in sequential.starts]
+
+
+def test_parallel_is_a_switch():
+    with pytest.raises(cpet.OptionsError, match="Starts.parallel"):
+        Starts(parallel="yes")

@@ -7,7 +7,8 @@ iterate, thousands per solve.  ``Function.buffer()`` evaluates into arrays bound
 numbers are the same bit for bit.
 
 Each thread gets its own buffers (a buffer holds the Function's work memory): solves running
-concurrently in threads evaluate the same compiled structure without sharing them.
+concurrently in threads evaluate the same compiled structure without sharing them.  A thread that
+takes turns with another (``cpet.turns``) lets it run during the evaluation.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ import threading
 
 import casadi as ca
 import numpy as np
+
+from .turns import evaluating
 
 __all__ = ["BufferedFunction"]
 
@@ -40,7 +43,8 @@ class BufferedFunction:
                 raise ValueError(f"{self.fun.name()}: input {self.fun.name_in(i)} has {flat.size} entries, "
                                  f"the function takes {bound.size}.")
             bound[:] = flat
-        trigger()
+        with evaluating():
+            trigger()
         if buf.ret() != 0:
             raise RuntimeError(f"{self.fun.name()}: evaluation failed (CasADi return code {buf.ret()}).")
         return tuple(o.dense(raw) for o, raw in zip(self._outputs, outs))

@@ -36,6 +36,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -76,16 +77,18 @@ class _Compiled:
     build_seconds: float
     fast: dict = field(default_factory=dict)  # codegen: {"fun": external, "fun_jac": external, "seconds": ...}
     aux: dict = field(default_factory=dict)   # lazily built on-request functions
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def fun_jac(self) -> ca.Function:
         """(z, data, w) -> (F, dF/dz), SX, built on first request: backends that differentiate the
         graph themselves (IPOPT, the lifted NLP of multiple shooting) never ask for it, and
         ``ca.jacobian`` of the whole sweep is most of a build (0.25 of 0.33 s on the robot arm)."""
-        if "FJ" not in self.aux:
-            start = time.perf_counter()
-            z, data, w, F = self.graph
-            self.aux["FJ"] = ca.Function("FJ", [z, data, w], [F, ca.jacobian(F, z)])
-            self.build_seconds += time.perf_counter() - start
+        with self.lock:                       # two starts of one pipeline may ask at once (``cpet.starts``)
+            if "FJ" not in self.aux:
+                start = time.perf_counter()
+                z, data, w, F = self.graph
+                self.aux["FJ"] = ca.Function("FJ", [z, data, w], [F, ca.jacobian(F, z)])
+                self.build_seconds += time.perf_counter() - start
         return self.aux["FJ"]
 
 
@@ -223,8 +226,9 @@ class Evaluator:
 
     # -- helpers of the on-request functions ------------------------------------
     def _aux(self, name: str) -> ca.Function:
-        if name not in self._c.aux:
-            self._c.aux.update(_build_aux(self._c.parts, self.fs))
+        with self._c.lock:
+            if name not in self._c.aux:
+                self._c.aux.update(_build_aux(self._c.parts, self.fs))
         return self._c.aux[name]
 
     def _stage_inputs(self, z: np.ndarray, data: np.ndarray):

@@ -49,6 +49,20 @@ def last_run_interrupted() -> bool:
     return _State.last
 
 
+def guarded() -> bool:
+    """True in the main thread while a ``guard()`` owns SIGINT: a Ctrl-C then sets the state every
+    thread's ``check()`` reads, so work running in other threads of the run ends with it."""
+    return _State.active and threading.current_thread() is threading.main_thread()
+
+
+def fire() -> None:
+    """End the run as a Ctrl-C would, from any thread of it: every thread's next ``check()`` raises.
+    For a thread whose work was interrupted by other means (a callback raising KeyboardInterrupt);
+    only under a ``guard()``, which resets the state when the run ends."""
+    if _State.active:
+        _State.fired = True
+
+
 def check() -> None:
     """Raise KeyboardInterrupt if a Ctrl-C has ended the run.
 

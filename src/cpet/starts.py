@@ -34,6 +34,13 @@ rest: nothing moves whatever θ is).  The pipeline guards against both:
   never runs when the best start is SUCCESS, so it cannot change a converged answer; its result
   competes with the other starts under the rule below.
 
+With ``Starts.parallel`` (the default) the cold start runs in a second thread while the equal and
+warm starts run in the caller's (``_cold_beside``): the three are independent of each other but for
+warm's use of equal, CasADi evaluates the sweeps with the GIL released, and on two cores the
+pipeline then takes about the longer of the two chains instead of their sum, with the same numbers.
+It applies on SLSQP, with at least two cores, in the outermost solve() of the main thread (where a
+Ctrl-C reaches both threads); a callback is then called from both threads, one call at a time.
+
 The Solution returned is the start with the lowest verified cost (a FEASIBLE start, whose NLP
 did not converge, only when it beats every SUCCESS by more than ``FEASIBLE_GAIN``); every start is recorded in ``Solution.starts`` and its outer steps carry its label.
 Without time scaling ``cold`` is the only ordered start (``equal`` would repeat it).
@@ -42,6 +49,8 @@ Without time scaling ``cold`` is the only ordered start (``equal`` would repeat 
 from __future__ import annotations
 
 import math
+import os
+import threading
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -51,6 +60,7 @@ from .errors import OptionsError
 from .nlp.base import NLPStatus
 from .records import StartRecord
 from .solution import Solution, Status
+from .turns import taking_turns
 
 __all__ = ["Starts", "starts_from", "solve_starts"]
 
@@ -72,6 +82,9 @@ class Starts:
     seed : seed of the random starts (the same seed gives the same starts).
     polish : when the best start is FEASIBLE because its last NLP solve stopped unconverged, continue
         from it with IPOPT and the exact Hessian (module docstring).
+    parallel : run the cold start in a second thread while the equal-interval start and the warm start
+        from it run (module docstring): on SLSQP, with two cores, in the outermost solve() of the main
+        thread; the same Solution as in sequence, sooner.
     """
 
     cold: bool = True
@@ -81,9 +94,10 @@ class Starts:
     random: int = 0
     seed: int = 0
     polish: bool = True
+    parallel: bool = True
 
     def __post_init__(self):
-        for name in ("cold", "equal", "warm", "fallback", "polish"):
+        for name in ("cold", "equal", "warm", "fallback", "polish", "parallel"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise OptionsError(f"Starts.{name}: got {getattr(self, name)!r}; give True or False.")
         if isinstance(self.random, bool) or not isinstance(self.random, (int, np.integer)) or self.random < 0:
@@ -117,6 +131,7 @@ def solve_starts(problem, grid, strat, backend_, starts: Starts, guess, kw: dict
         sol = solve_once(problem, on, strategy, nlp, guess=g, label=label, **kw)
         return label, sol
 
+    kw = _one_call_at_a_time(kw)
     done: list[tuple[str, Solution]] = []
     try:
         with interrupts.surfaced():
@@ -127,6 +142,20 @@ def solve_starts(problem, grid, strat, backend_, starts: Starts, guess, kw: dict
         label, sol = done[-1]
         done[-1] = (label, replace(sol, status=Status.INTERRUPTED, message="interrupted by the user after this start"))
         return _best(done)
+
+
+def _one_call_at_a_time(kw: dict) -> dict:
+    """``kw`` with its callback behind a lock: starts running in two threads never call it at once."""
+    callback = kw.get("callback")
+    if callback is None:
+        return kw
+    lock = threading.Lock()
+
+    def serialized(step):
+        with lock:
+            callback(step)
+
+    return dict(kw, callback=serialized)
 
 
 def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, client, run, done: list) -> Solution:
@@ -144,12 +173,17 @@ def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, c
                                           on=replace(grid, time_scaling=False))))
         if starts.warm:
             plan.append(("warm", lambda: _warm(run, done, strat)))
-    for _, start in plan:
-        result = start()
-        if result is not None:
-            done.append(result)
-        if _interrupted(done):                     # Ctrl-C ends the whole run, not only this start
+    if starts.parallel and len(plan) > 1 and plan[0][0] == "cold" and _may_run_concurrently(backend_):
+        _cold_beside(plan, done)
+        if _interrupted(done):
             return _best(done)
+    else:
+        for _, start in plan:
+            result = start()
+            if result is not None:
+                done.append(result)
+            if _interrupted(done):                 # Ctrl-C ends the whole run, not only this start
+                return _best(done)
     if guess is None and starts.fallback and not _interrupted(done) and _needs_fallback(done, ordered):
         done += _fallback(run, problem, grid, strat, ordered, starts)
         if _interrupted(done):
@@ -161,6 +195,77 @@ def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, c
     if starts.polish and not _interrupted(done):
         done += _polish(run, done, grid, strat, backend_)
     return _best(done)
+
+
+def _may_run_concurrently(backend_) -> bool:
+    """Whether the cold start may run in a second thread: two cores, SLSQP (whose solves share no state:
+    IPOPT's solvers are cached per structure and would be shared), and a Ctrl-C that reaches both threads
+    (``interrupts.guarded``: the outermost solve() in the main thread)."""
+    from .nlp import SLSQP
+    from .shooting import MultipleShooting
+
+    inner = backend_.inner if isinstance(backend_, MultipleShooting) and backend_.when != "always" else backend_
+    return isinstance(inner, SLSQP) and _cores() >= 2 and interrupts.guarded()
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:                     # not on Linux
+        return os.cpu_count() or 1
+
+
+def _cold_beside(plan: list, done: list) -> None:
+    """The cold start in a second thread while the others of ``plan`` (equal, then warm from it) run in
+    this one; ``done`` gets them in the order of ``plan``, as a sequential run gives them.
+
+    The two threads take turns (``cpet.turns``: CasADi's symbolic construction is not thread-safe)
+    except while a compiled sweep evaluates, which CasADi does with the GIL released: on two cores the
+    two threads' sweeps run at once.  The numbers are those of the same starts run in sequence (every
+    structure and buffer they share is read-only or per thread; SLSQP holds BLAS to one thread while
+    either solves).  A Ctrl-C reaches the cold start through ``interrupts.check()`` and ends both; an
+    error in it is raised here."""
+    outcome: dict = {}
+
+    def cold():
+        try:
+            with taking_turns():
+                outcome["result"] = plan[0][1]()
+        except BaseException as exc:           # raised below, in the caller's thread
+            outcome["error"] = exc
+        result = outcome.get("result")
+        if isinstance(outcome.get("error"), KeyboardInterrupt) or (result is not None and _interrupted([result])):
+            interrupts.fire()                  # interrupted here (a callback's KeyboardInterrupt): end the other's too
+
+    worker = threading.Thread(target=cold, name="cpet-cold-start", daemon=True)
+    worker.start()
+    try:
+        with taking_turns():
+            for _, start in plan[1:]:
+                result = start()
+                if result is not None:
+                    done.append(result)
+                if _interrupted(done):
+                    interrupts.fire()          # the cold start ends too, at its next evaluation
+                    break
+    except KeyboardInterrupt:
+        interrupts.fire()
+        raise
+    finally:
+        _join(worker)
+        if outcome.get("result") is not None:   # kept also when a Ctrl-C ends this thread's starts
+            done.insert(0, outcome["result"])
+    if "error" in outcome:
+        raise outcome["error"]
+
+
+def _join(worker: threading.Thread) -> None:
+    """Wait for ``worker``; a Ctrl-C while waiting has reached it too (``interrupts.check``), so wait on."""
+    while worker.is_alive():
+        try:
+            worker.join()
+        except KeyboardInterrupt:
+            continue
 
 
 def _equal_guess(problem, grid, strat, guess):

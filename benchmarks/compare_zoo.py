@@ -6,7 +6,9 @@ reported), every run cold (cpet's structure cache cleared, CasADi's NLP rebuilt)
 * ``cpet equal``   ``solve(problem, ControlGrid(p=P, time_scaling=False))``: P equal
   intervals, one constant control per interval — the parameterization of the baseline;
 * ``cpet default`` ``solve(problem, ControlGrid(p=P))``: what a user gets (time scaling on,
-  the start pipeline);
+  the start pipeline, its cold start in a second thread beside the others: ``Starts.parallel``);
+* ``cpet default, sequential`` the same with ``Starts(parallel=False)``: every start on one core,
+  as CasADi's three starts run;
 * ``casadi``       the zoo's independent CasADi statement (``zoo_reference.SPECS``), Radau
   collocation of degree 3 of the same piecewise-constant control, IPOPT with the exact
   Hessian, on the coarsest mesh whose re-simulated control passes at 1e-6: n_sub = 1, 2, 4, …
@@ -21,7 +23,7 @@ reported), every run cold (cpet's structure cache cleared, CasADi's NLP rebuilt)
   is the three solves' sum (``run_casadi_ts``).  ``ratio_default_ts`` compares the default
   solve with this row: the same parameterization and the same starts.
 
-Times are wall seconds of the whole call: cpet's build + solve + verify(); CasADi's
+Times are wall seconds of the whole call (cpet's rows also record CPU seconds, both threads): cpet's build + solve + verify(); CasADi's
 transcription + ``nlpsol`` + solve (its re-simulation, which cpet's verify() corresponds to,
 is not counted).  Objectives are the re-simulated (verified) ones.
 
@@ -46,20 +48,21 @@ from machine import machine_info  # noqa: E402
 from cpet import zoo  # noqa: E402
 from cpet.grid import ControlGrid  # noqa: E402
 from cpet.solve import solve  # noqa: E402
+from cpet.starts import Starts  # noqa: E402
 
 PASS_TOL = 1e-6
 N_SUB_MAX = 64
 PASSING = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
-def run_cpet(name: str, time_scaling: bool) -> dict:
+def run_cpet(name: str, time_scaling: bool, parallel: bool = True) -> dict:
     entry = zoo.get(name)
     problem = entry.problem()
     _cold()
-    start = time.perf_counter()
-    sol = solve(problem, ControlGrid(p=entry.P, time_scaling=time_scaling))
-    wall = time.perf_counter() - start
-    return {"seconds": wall, "objective": float(sol.cost), "max_violation": float(sol.max_violation),
+    start, cpu = time.perf_counter(), time.process_time()
+    sol = solve(problem, ControlGrid(p=entry.P, time_scaling=time_scaling), starts=Starts(parallel=parallel))
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return {"seconds": wall, "cpu_seconds": cpu, "objective": float(sol.cost), "max_violation": float(sol.max_violation),
             "status": sol.status.name, "nit": int(sol.nit)}
 
 
@@ -155,10 +158,12 @@ def compare(names, runs: int) -> list[dict]:
     for name in names:
         n_sub, tried = coarsest_mesh(name)
         meshes = ts_meshes(name)
-        results = {"cpet equal": [], "cpet default": [], "casadi": [], "casadi time-scaled": []}
+        results = {"cpet equal": [], "cpet default": [], "cpet default, sequential": [], "casadi": [],
+                   "casadi time-scaled": []}
         for i in range(runs):
             results["cpet equal"].append(run_cpet(name, False))
             results["cpet default"].append(run_cpet(name, True))
+            results["cpet default, sequential"].append(run_cpet(name, True, parallel=False))
             results["casadi"].append(run_casadi(name, n_sub))
             results["casadi time-scaled"].append(run_casadi_ts(name, meshes))
             for method, rs in results.items():
@@ -170,6 +175,7 @@ def compare(names, runs: int) -> list[dict]:
         row["ratio_equal"] = row["cpet equal"]["seconds"] / row["casadi"]["seconds"]
         row["ratio_default"] = row["cpet default"]["seconds"] / row["casadi"]["seconds"]
         row["ratio_default_ts"] = row["cpet default"]["seconds"] / row["casadi time-scaled"]["seconds"]
+        row["ratio_sequential_ts"] = row["cpet default, sequential"]["seconds"] / row["casadi time-scaled"]["seconds"]
         rows.append(row)
     return rows
 

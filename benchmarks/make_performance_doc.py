@@ -98,22 +98,35 @@ def _compare_zoo_default(rows: list[dict]) -> list[str]:
            "time-scaled: the same statement with the P interval durations as decisions (≥ 0, summing to T) and the same three "
            "ordered starts (time-scaled from the first guess, equal intervals, time-scaled warm from the equal-interval solution), "
            "each on its own coarsest passing mesh (n_sub cold/equal/warm); J is the lowest re-simulated cost among the passing "
-           "starts and s the three solves' sum. ΔJ = (cpet J − CasADi J) / |CasADi J|: negative where cpet's verified cost is lower.", "",
-           "| problem | CasADi n_sub | CasADi s | CasADi J (start) | cpet default s | J (status) | ΔJ | ratio |",
-           "|---|---|---|---|---|---|---|---|"]
+           "starts and s the three solves' sum. ΔJ = (cpet J − CasADi J) / |CasADi J|: negative where cpet's verified cost is lower. "
+           "cpet default runs its cold start in a second thread beside the equal and warm starts (`Starts.parallel`; cpu s: both "
+           "threads); sequential s: the same solve with `Starts(parallel=False)`, every start on one core as CasADi's run, and "
+           "ratio 1 core = sequential s / CasADi s.", "",
+           "| problem | CasADi n_sub | CasADi s | CasADi J (start) | cpet default s | cpu s | J (status) | ΔJ | ratio | sequential s | ratio 1 core |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    sequential = all("cpet default, sequential" in r for r in rows)
     for r in rows:
         c, d = r["casadi time-scaled"], r["cpet default"]
         mesh = "/".join(str(c["n_sub"][k]) for k in ("cold", "equal", "warm"))
         gap = _gap_to_casadi_ts(r)
-        out.append(f"| {r['problem']} | {mesh} | {c['seconds']:.3f} | {c['objective']:.9g} ({c['chosen']}) | {d['seconds']:.3f} | "
-                   f"{d['objective']:.9g} ({d['status']}) | {gap:+.1e} | {r['ratio_default_ts']:.2f} |")
+        seq = (f"{r['cpet default, sequential']['seconds']:.3f} | {r['ratio_sequential_ts']:.2f}" if sequential else "– | –")
+        cpu = f"{d['cpu_seconds']:.3f}" if "cpu_seconds" in d else "–"
+        out.append(f"| {r['problem']} | {mesh} | {c['seconds']:.3f} | {c['objective']:.9g} ({c['chosen']}) | {d['seconds']:.3f} | {cpu} | "
+                   f"{d['objective']:.9g} ({d['status']}) | {gap:+.1e} | {r['ratio_default_ts']:.2f} | {seq} |")
     ratios = sorted(r["ratio_default_ts"] for r in rows)
     gaps = [_gap_to_casadi_ts(r) for r in rows]
     out += ["", f"Default solve against CasADi time-scaled: median time ratio {_median(ratios):.2f}, cpet at or ahead in time on "
             f"{sum(x <= 1.0 for x in ratios)} of {len(rows)}; cpet's cost lower by more than 1e-6 relative on "
             f"{sum(g < -1e-6 for g in gaps)}, within 1e-6 on {sum(abs(g) <= 1e-6 for g in gaps)}, higher by more on "
-            f"{sum(g > 1e-6 for g in gaps)}.", ""]
-    return out
+            f"{sum(g > 1e-6 for g in gaps)}."]
+    if sequential:
+        one = sorted(r["ratio_sequential_ts"] for r in rows)
+        same = sum(r["cpet default, sequential"]["objective"] == r["cpet default"]["objective"] for r in rows)
+        speed = sorted(r["cpet default"]["seconds"] / r["cpet default, sequential"]["seconds"] for r in rows)
+        out += ["", f"On one core (sequential): median ratio {_median(one):.2f}, at or ahead on {sum(x <= 1.0 for x in one)} of "
+                f"{len(rows)}. The parallel pipeline took {_median(speed):.2f} of the sequential wall time (median; "
+                f"{speed[0]:.2f}–{speed[-1]:.2f}) and returned the same verified cost on {same} of {len(rows)}."]
+    return out + [""]
 
 def _median(xs: list) -> float:
     xs = sorted(xs)

@@ -36,8 +36,10 @@ rest: nothing moves whatever θ is).  The pipeline guards against both:
 
 With ``Starts.parallel`` (the default) the cold start runs in a second thread while the equal and
 warm starts run in the caller's (``_cold_beside``): the three are independent of each other but for
-warm's use of equal, CasADi evaluates the sweeps with the GIL released, and on two cores the
-pipeline then takes about the longer of the two chains instead of their sum, with the same numbers.
+warm's use of equal, and CasADi evaluates the sweeps with the GIL released, so the two chains'
+evaluations overlap (everything else takes turns, ``cpet.turns``); measured on the zoo
+(``benchmarks/results/compare_zoo.json``): 0.96 of the sequential wall time, median (0.69–1.14), the
+same numbers.
 It applies on SLSQP, with at least two cores, in the outermost solve() of the main thread (where a
 Ctrl-C reaches both threads); a callback is then called from both threads, one call at a time.
 
@@ -84,7 +86,7 @@ class Starts:
         from it with IPOPT and the exact Hessian (module docstring).
     parallel : run the cold start in a second thread while the equal-interval start and the warm start
         from it run (module docstring): on SLSQP, with two cores, in the outermost solve() of the main
-        thread; the same Solution as in sequence, sooner.
+        thread; the same Solution as in sequence.
     """
 
     cold: bool = True

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import cpet
-from cpet import ControlGrid, NLPStatus, PathConstraint, Problem, Status, solve
+from cpet import ControlGrid, NLPStatus, PathConstraint, Problem, Status, solve, zoo
 from cpet.cli.progress import format_step
 from cpet.starts import Starts, starts_from
 
@@ -262,16 +262,10 @@ def test_an_interrupt_beside_the_cold_start_ends_it_too():
         if step.label == "equal":
             raise KeyboardInterrupt
 
-    sol = solve(cpet_zoo().get("bryson-denham").problem(), ControlGrid(p=20), callback=stop)
+    sol = solve(zoo.get("bryson-denham").problem(), ControlGrid(p=20), callback=stop)
     assert sol.status is Status.INTERRUPTED
     assert [(r.label, r.status) for r in sol.starts] == [("cold", "INTERRUPTED"), ("equal", "INTERRUPTED")]
     assert "warm" not in calls
-
-
-def cpet_zoo():
-    from cpet import zoo
-
-    return zoo
 
 
 def test_a_verified_decision_vector_guess_is_not_left_for_a_worse_point():
@@ -311,8 +305,6 @@ def test_parallel_pipeline_runs_the_cold_start_beside_and_returns_the_sequential
     # reference is the same pipeline in sequence: the Solution must be the same bit for bit (z, cost,
     # iterations, the start records in plan order), and every cold step must come from the other thread.
     import threading
-
-    from cpet import zoo
 
     problem = zoo.get("van-der-pol").problem()
     grid = ControlGrid(p=20)

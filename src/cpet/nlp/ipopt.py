@@ -228,15 +228,9 @@ class _StopOnCtrlC(ca.Callback):
     def get_sparsity_in(self, i):
         return ca.Sparsity.dense(self.sizes.get(ca.nlpsol_out(i), 0), 1)
 
-    def has_eval_buffer(self):
-        return True
-
-    def eval_buffer(self, arg, res):
-        """Called every iteration with IPOPT's iterate: reads x from its buffer, not converting the six
-        arguments to DM (0.1–0.2 ms an iteration on the zoo, nlpsol's ``t_wall_callback_fun``)."""
-        self.last = np.frombuffer(arg[0], dtype=float).copy()
-        np.frombuffer(res[0], dtype=float)[0] = 1.0 if interrupts.requested() else 0.0
-        return 0
+    def eval(self, arg):
+        self.last = np.asarray(arg[0], dtype=float).reshape(-1)
+        return [1 if interrupts.requested() else 0]
 
 
 def _status(ret: str, F: np.ndarray) -> NLPStatus:

@@ -196,7 +196,8 @@ def _epigraph_first(mm, grid, plan, nlp, kw, runs: list, kept) -> MaxminRun | No
     for label, guess in plan.starts:
         t0 = time.process_time()
         try:
-            g = grid_epigraph(mm, grid, guess, tol=plan.tol)
+            with interrupts.surfaced():         # a Ctrl-C that CasADi turned into another error while building
+                g = grid_epigraph(mm, grid, guess, tol=plan.tol)
         except KeyboardInterrupt:
             _keep_interrupted(mm, grid, plan, nlp, kw, kept, guess)
             raise
@@ -213,7 +214,8 @@ def _epigraph_first(mm, grid, plan, nlp, kw, runs: list, kept) -> MaxminRun | No
         t0 = time.process_time()
         fine = replace(grid, steps=plan.epigraph_refine * grid.steps)
         try:
-            g2 = grid_epigraph(mm, fine, g.z, tol=plan.tol, warm=True)
+            with interrupts.surfaced():
+                g2 = grid_epigraph(mm, fine, g.z, tol=plan.tol, warm=True)
         except KeyboardInterrupt:
             _keep_interrupted(mm, grid, plan, nlp, kw, kept, g.z)
             raise

@@ -21,22 +21,28 @@ import numpy as np
 
 from . import trace
 
-__all__ = ["at_nodes", "continuous", "impose", "node_imposed"]
+__all__ = ["at_nodes", "impose", "node_imposed"]
 
 
 def node_imposed(problem, family, g) -> bool:
     """Whether the continuous constraint ``g`` is imposed exactly at the control nodes (module docstring)."""
     t, x, u, p = ca.SX.sym("t"), ca.SX.sym("x", problem.n), ca.SX.sym("u", problem.r), ca.SX.sym("p", len(problem.params))
     expr = trace.symbolic(g.fun, (t, trace.as_array(x), trace.as_array(u), trace.as_array(p)), 1, f"path[{g.name}]")
-    if ca.depends_on(expr, ca.vertcat(t, x)) or not ca.depends_on(expr, u):
+    return _exact_at_nodes(expr, ca.vertcat(t, x), u, family)
+
+
+def _exact_at_nodes(expr, tx, u, family) -> bool:
+    """Whether g(u, ...) ≤ 0 at the nodes is g ≤ 0 at every instant: ``expr`` free of (t, x) ``tx``, and
+    piecewise-constant controls, or ``expr`` convex along a piecewise-linear segment."""
+    if ca.depends_on(expr, tx) or not ca.depends_on(expr, u):
         return False
-    return family.name == "constant" or _convex_quadratic(expr, u, p)
+    return family.name == "constant" or _convex_quadratic(expr, u)
 
 
-def _convex_quadratic(expr, u, p) -> bool:
+def _convex_quadratic(expr, u) -> bool:
     """Whether ``expr`` is affine in u, or quadratic with a constant positive semidefinite Hessian."""
     H = ca.hessian(expr, u)[0]
-    if ca.depends_on(H, ca.vertcat(u, p)):
+    if ca.symvar(H):
         return False
     values = np.linalg.eigvalsh(np.asarray(ca.evalf(H), dtype=float)) if H.nnz() else np.zeros(1)
     return bool(values.min() >= -1e-12 * max(1.0, np.abs(values).max()))
@@ -47,18 +53,12 @@ def at_nodes(problem, family) -> list[int]:
     return [i for i, g in enumerate(problem.path) if node_imposed(problem, family, g)]
 
 
-def continuous(problem, family) -> list[int]:
-    """Indices of the path constraints that need a continuous treatment (the others: ``at_nodes``)."""
-    nodes = set(at_nodes(problem, family))
-    return [i for i in range(len(problem.path)) if i not in nodes]
-
-
 def impose(fs, exprs: list) -> list[tuple]:
-    """Add the node-imposed constraints' expressions ``exprs[i]`` (one per path constraint, margins
-    included) to ``fs`` as nodewise rows ``expr ≤ 0``; return (i, g_i, exprs[i]) of the others, for
-    the strategy's continuous treatment."""
-    pb = fs.layout.problem
-    nodes = set(at_nodes(pb, fs.layout.family))
-    for i in sorted(nodes):
+    """Add the node-imposed constraints' expressions ``exprs[i]`` (one per path constraint, traced in
+    ``fs``'s symbols, margins included) to ``fs`` as nodewise rows ``expr ≤ 0``; return (i, g_i, exprs[i])
+    of the others, for the strategy's continuous treatment."""
+    pb, tx = fs.layout.problem, ca.vertcat(fs.t, fs.x)
+    nodes = [i for i, expr in enumerate(exprs) if _exact_at_nodes(expr, tx, fs.u, fs.layout.family)]
+    for i in nodes:
         fs.add_nodewise(f"nodes[{pb.path[i].name}]", exprs[i])
     return [(i, g, exprs[i]) for i, g in enumerate(pb.path) if i not in nodes]

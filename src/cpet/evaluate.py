@@ -83,7 +83,7 @@ class _Compiled:
         """(z, data, w) -> (F, dF/dz), SX, built on first request: backends that differentiate the
         graph themselves (IPOPT, the lifted NLP of multiple shooting) never ask for it, and
         ``ca.jacobian`` of the whole sweep is most of a build (0.25 of 0.33 s on the robot arm)."""
-        with self.lock:                       # two starts of one pipeline may ask at once (``cpet.starts``)
+        with self.lock:                       # solves in threads of their own may ask at once
             if "FJ" not in self.aux:
                 start = time.perf_counter()
                 z, data, w, F = self.graph

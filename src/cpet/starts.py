@@ -41,7 +41,8 @@ evaluations overlap (everything else takes turns, ``cpet.turns``); measured on t
 (``benchmarks/results/compare_zoo.json``): 0.96 of the sequential wall time, median (0.69–1.14), the
 same numbers.
 It applies on SLSQP, with at least two cores, in the outermost solve() of the main thread (where a
-Ctrl-C reaches both threads); a callback is then called from both threads, one call at a time.
+Ctrl-C reaches both threads); a callback is then called from both threads, one call at a time (the
+threads take turns for everything but an evaluation).
 
 The Solution returned is the start with the lowest verified cost (a FEASIBLE start, whose NLP
 did not converge, only when it beats every SUCCESS by more than ``FEASIBLE_GAIN``); every start is recorded in ``Solution.starts`` and its outer steps carry its label.
@@ -133,7 +134,6 @@ def solve_starts(problem, grid, strat, backend_, starts: Starts, guess, kw: dict
         sol = solve_once(problem, on, strategy, nlp, guess=g, label=label, **kw)
         return label, sol
 
-    kw = _one_call_at_a_time(kw)
     done: list[tuple[str, Solution]] = []
     try:
         with interrupts.surfaced():
@@ -144,20 +144,6 @@ def solve_starts(problem, grid, strat, backend_, starts: Starts, guess, kw: dict
         label, sol = done[-1]
         done[-1] = (label, replace(sol, status=Status.INTERRUPTED, message="interrupted by the user after this start"))
         return _best(done)
-
-
-def _one_call_at_a_time(kw: dict) -> dict:
-    """``kw`` with its callback behind a lock: starts running in two threads never call it at once."""
-    callback = kw.get("callback")
-    if callback is None:
-        return kw
-    lock = threading.Lock()
-
-    def serialized(step):
-        with lock:
-            callback(step)
-
-    return dict(kw, callback=serialized)
 
 
 def _pipeline(problem, grid, strat, backend_, starts: Starts, guess, kw: dict, client, run, done: list) -> Solution:

@@ -95,7 +95,8 @@ class DiscreteEvaluator:
         self.nfev = 0
         self.njev = 0
         self._ad = None
-        self._calls = {"F": BufferedFunction(self._c.fun, flat=(0,)), "sweep": BufferedFunction(self._c.sweep, flat=(0,))}
+        self._values = BufferedFunction(self._c.fun, flat=(0,))
+        self._values_and_jacobian = BufferedFunction(self._c.sweep, flat=(0,))
 
     @property
     def build_seconds(self) -> float:
@@ -111,12 +112,12 @@ class DiscreteEvaluator:
         """Every NLP function (the functionals g_i(u), (2.13)-(2.15), or the outputs composed of them),
         from the forward recursion only; z = (u(0), ..., u(M−1), e)."""
         self.nfev += 1
-        return self._calls["F"](z, self._data(data), self._w(w))[0]
+        return self._values(z, self._data(data), self._w(w))[0]
 
     def values_and_jacobian(self, z, w=(), data=None) -> tuple[np.ndarray, np.ndarray]:
         """(F, dF/dz): the values and the gradients (2.38) of every functional in one call."""
         self.njev += 1
-        F, J, _, _ = self._calls["sweep"](z, self._data(data), self._w(w))
+        F, J, _, _ = self._values_and_jacobian(z, self._data(data), self._w(w))
         return F, J
 
     # -- on request -------------------------------------------------------------
